@@ -9,6 +9,12 @@ swing leg is held by a joint PD at its initial angles. Reports the largest torso
 distance and pitch error, the largest difference between commanded and control-model torso
 accelerations, the peak joint torque, and writes plots and data to ``--out``.
 
+Ctrl-C during the simulation (issue 9, "nothing is lost"): :func:`run_tracking` raises
+:class:`~slipctl.errors.RunInterrupted` carrying the :class:`TrackingResult` of the ticks run
+so far; the command writes the outputs for them (atomically), reports ``"interrupted": true``,
+the last tick (``t_stop_s``) and the simulated time reached (``t_interrupted_s``) [s] in its
+JSON, and exits 130 like ``slipctl walk``.
+
 Orchestration lives here (it wires the SLIP planner to the controllers; the controllers never
 import planners).
 """
@@ -25,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .._validate import require_choice, require_range
-from ..errors import ConfigurationError, ParameterError, SlipctlError
+from ..errors import ConfigurationError, ParameterError, RunInterrupted, SlipctlError
 
 HELP = "torso-tracking experiment: the multibody torso follows a SLIP over one stance phase"
 
@@ -291,6 +297,9 @@ def run_tracking(
 
     Raises:
         SlipctlError: bad options, an unreachable initial posture, a failed solve.
+        RunInterrupted: Ctrl-C during the simulation; ``partial`` is the
+            :class:`TrackingResult` of the ticks completed (``summary["interrupted"]`` True,
+            ``completed`` False), ``time`` the simulated time reached [s].
     """
     import pinocchio as pin
 
@@ -342,12 +351,21 @@ def run_tracking(
         return cmd.tau
 
     completed, reason = True, ""
+    interrupted: RunInterrupted | None = None
     try:
         out = sim.run(q0, v0, t_end - t0, controller, t0=t0, progress=progress, stop_on_fall=True)
         completed, reason = not out.fell, out.fall_reason
     except SlipctlError as exc:  # e.g. no torques satisfy the QP's inequalities any more
         completed, reason = False, f"controller: {exc}"
+    except RunInterrupted as exc:  # Ctrl-C: keep the ticks recorded so far
+        completed, reason, interrupted = False, "interrupted", exc
+    # a Ctrl-C between the appends of one tick leaves it incomplete: keep whole ticks only
+    n_ticks = min(len(r) for r in rec.values())
+    for r in rec.values():
+        del r[n_ticks:]
     if not rec["t"]:
+        if interrupted is not None:
+            raise interrupted
         raise ConfigurationError(["phase"], f"the controller failed at the first tick ({reason})")
     t = np.asarray(rec["t"])
     torso = np.asarray(rec["torso"])
@@ -369,6 +387,8 @@ def run_tracking(
         "t_end_s": float(t_end),
         "duration_s": float(t_end - t0),
         "completed": completed,
+        "interrupted": interrupted is not None,
+        "t_interrupted_s": None if interrupted is None else interrupted.time,
         "stop_reason": reason,
         "t_stop_s": float(t[-1]),
         "max_distance_m": float(dist.max()),
@@ -384,7 +404,7 @@ def run_tracking(
         "status_counts": {s: rec["status"].count(s) for s in statuses},
         "ticks": int(len(t)),
     }
-    return TrackingResult(
+    result = TrackingResult(
         summary,
         t,
         torso,
@@ -396,6 +416,9 @@ def run_tracking(
         rec["status"],
         names,
     )
+    if interrupted is not None:
+        raise RunInterrupted(result, interrupted.time)
+    return result
 
 
 def plot_tracking(res: TrackingResult) -> Any:
@@ -470,20 +493,27 @@ def write_outputs(res: TrackingResult, out: str | Path) -> dict[str, str]:
 def run(args: argparse.Namespace) -> dict[str, Any]:
     if not math.isfinite(args.dt):
         raise ParameterError("dt", args.dt, "a finite step in [1e-5, 1e-3] s")
-    res = run_tracking(
-        preset=args.preset,
-        phase=args.phase,
-        sharing=args.sharing,
-        gains=args.gains,
-        foot_model=args.foot_model,
-        dt=args.dt,
-        robot=args.robot,
-        quick=args.quick,
-        progress=not args.quiet and sys.stderr.isatty(),
-    )
+    interrupted: RunInterrupted | None = None
+    try:
+        res = run_tracking(
+            preset=args.preset,
+            phase=args.phase,
+            sharing=args.sharing,
+            gains=args.gains,
+            foot_model=args.foot_model,
+            dt=args.dt,
+            robot=args.robot,
+            quick=args.quick,
+            progress=not args.quiet and sys.stderr.isatty(),
+        )
+    except RunInterrupted as exc:  # Ctrl-C: write what was simulated, then exit 130
+        interrupted, res = exc, exc.partial
     out = dict(res.summary)
     if args.out:
         out["files"] = write_outputs(res, args.out)
-    if not out["completed"]:
+    if interrupted is not None:
+        sys.stderr.write(f"slipctl stance: interrupted at t = {interrupted.time:.4f} s\n")
+        out["_exit_code"] = 130
+    elif not out["completed"]:
         out["_exit_code"] = 1  # the phase was not completed (fall or infeasible controller)
     return out

@@ -4,8 +4,12 @@ Starts with both feet flat just above (``--drop-mm``) or in the ground, holds th
 posture with a joint PD (the ankle's D term on the shank's absolute rate, i.e. the body sway,
 see :func:`standing_controller`), and reports the settled vertical GRF against body weight,
 both COPs against the feet, and the pad compressions. ``--out DIR`` writes ``stand_grf.png``
-(vertical GRF per foot and total / body weight, COP x per foot with the heel and toe) and
-``stand_log.csv``.
+(vertical GRF per foot and total / body weight, COP x per foot with the heel and toe),
+``stand_log.csv`` and ``stand_report.json`` (the JSON figures).
+
+Ctrl-C during the simulation (issue 9, "nothing is lost"): the figures are computed on what was
+simulated, the outputs are written (atomically) for it, the JSON says ``"interrupted": true``
+with the simulated time reached (``t_stop_s``), and the command exits 130 like ``slipctl walk``.
 """
 
 from __future__ import annotations
@@ -94,9 +98,8 @@ def _plot(log: Any, human: Any, feet: dict[str, tuple[float, float]]):
 def run(args: argparse.Namespace) -> dict[str, Any]:
     import math
 
-    import pinocchio as pin
-
     from slipctl._validate import require_range
+    from slipctl.errors import RunInterrupted
     from slipctl.multibody import Simulator, load_human
     from slipctl.multibody.erd_human import load_erd_human
     from slipctl.multibody.simulator import DEFAULT_DT
@@ -111,19 +114,68 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     )
     q0 = human.standing_configuration(height_above_ground=gap, knee_flexion=knee, com_over=0.25)
     sim = Simulator(human, dt=dt)
-    res = sim.run(
-        q0,
-        np.zeros(human.nv),
-        duration,
-        controller=standing_controller(human, q_ref),
-        log_every=max(1, int(round(0.005 / sim.dt))),
-        progress=not getattr(args, "quiet", False),
-    )
+    interrupted = False
+    try:
+        res = sim.run(
+            q0,
+            np.zeros(human.nv),
+            duration,
+            controller=standing_controller(human, q_ref),
+            log_every=max(1, int(round(0.005 / sim.dt))),
+            progress=not getattr(args, "quiet", False),
+        )
+        t_stop = float(res.log.time[-1])
+    except RunInterrupted as exc:  # Ctrl-C: report and write what was simulated
+        interrupted, res, t_stop = True, exc.partial, exc.time
+    out: dict[str, Any] = {
+        "model": args.model,
+        "mass_kg": human.mass,
+        "dt_s": sim.dt,
+        "duration_s": duration,
+        "interrupted": interrupted,
+        "t_stop_s": t_stop,
+        "fell": res.fell,
+        "fall_reason": res.fall_reason,
+    }
     log = res.log
+    feet: dict[str, tuple[float, float]] = {}
+    if len(log):  # empty only if interrupted before the first sample
+        out.update(_settled_figures(sim, res, duration, feet))
+    if args.out:
+        from slipctl.io.atomic import save_figure, write_json
+        from slipctl.io.gaitlog import write_gaitlog_csv
+
+        if len(log):
+            import matplotlib.pyplot as plt
+
+            fig = _plot(log, human, feet)
+            out["figures"] = [str(save_figure(fig, f"{args.out}/stand_grf.png"))]
+            plt.close(fig)
+            out["log"] = str(write_gaitlog_csv(log, f"{args.out}/stand_log.csv"))
+        out["report"] = f"{args.out}/stand_report.json"
+        write_json(out["report"], out)
+    if interrupted:
+        import sys
+
+        sys.stderr.write(f"slipctl stand: interrupted at t = {t_stop:.4f} s\n")
+        out["_exit_code"] = 130
+    else:
+        out["_exit_code"] = 1 if res.fell else 0
+    return out
+
+
+def _settled_figures(
+    sim: Any, res: Any, duration: float, feet: dict[str, tuple[float, float]]
+) -> dict[str, Any]:
+    """GRF / body weight over the last ``min(0.5, duration / 4)`` [s] of the log, the COPs
+    against the feet and the pad compressions at the last state; fills ``feet`` with each
+    foot's (heel edge, toe) x [m]."""
+    import pinocchio as pin
+
+    human, log = sim.human, res.log
     last = log.time >= log.time[-1] - min(0.5, 0.25 * duration)
     total = (log["normal_force_left"] + log["normal_force_right"])[last] / human.weight
     pin.framesForwardKinematics(human.model, human.data, res.last_q)
-    feet = {}
     cop_inside = True
     for side in ("left", "right"):
         heel_c = human.data.oMf[human.frame_id(f"{side}_heel")].translation[0]
@@ -134,12 +186,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         cop_inside &= bool(np.all((cop > feet[side][0]) & (cop < toe)))
     contacts = sim.contacts(res.last_q, res.last_v)
     depth = {s.name: s.depth for f in (contacts.left, contacts.right) for s in f.spheres}
-    out: dict[str, Any] = {
-        "model": args.model,
-        "mass_kg": human.mass,
-        "dt_s": sim.dt,
-        "fell": res.fell,
-        "fall_reason": res.fall_reason,
+    return {
         "grf_over_bw_mean": float(np.mean(total)),
         "grf_over_bw_max_error": float(np.max(np.abs(total - 1.0))),
         "cop_left_x_m": float(log["cop_left"][-1, 0]),
@@ -150,15 +197,3 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         * 0.5
         * (depth["left_metatarsal"] + depth["right_metatarsal"]),
     }
-    if args.out:
-        from slipctl.io.atomic import save_figure
-        from slipctl.io.gaitlog import write_gaitlog_csv
-
-        fig = _plot(log, human, feet)
-        out["figures"] = [str(save_figure(fig, f"{args.out}/stand_grf.png"))]
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-        out["log"] = str(write_gaitlog_csv(log, f"{args.out}/stand_log.csv"))
-    out["_exit_code"] = 1 if res.fell else 0
-    return out
