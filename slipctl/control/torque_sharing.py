@@ -71,8 +71,8 @@ from ..errors import ConfigurationError, NoSolutionFound, ParameterError
 SHARING_OPTIONS = ("proportional", "min_effort")
 RELAXATION_OPTIONS = ("none", "slack", "least_squares")
 
-_GESV, _GETRS, _POTRF, _POTRS = get_lapack_funcs(
-    ("gesv", "getrs", "potrf", "potrs"), (np.zeros((2, 2)),)
+_GESV, _GETRS, _POTRF, _POTRS, _POSV = get_lapack_funcs(
+    ("gesv", "getrs", "potrf", "potrs", "posv"), (np.zeros((2, 2)),)
 )
 #: Below this weight [N] (both weights of a pair) the proportional row is dropped (0 = 0).
 _W_MIN = 1e-9
@@ -263,8 +263,26 @@ class TorqueSharingQP:
 
         # Buffers, filled in place every tick.
         self._P = np.zeros((n_share, n))
-        self._Ah = np.zeros((self.n_eq, n))
-        self._bh = np.zeros(self.n_eq)
+        # Working rows of the active-set iterations: the hard equalities, then the rows of C
+        # held at a bound. The equality rows are views into it, so the rows are written once
+        # and never concatenated.
+        self._Aa = np.zeros((self.n_eq + self.n_in, n))
+        self._ba = np.zeros(self.n_eq + self.n_in)
+        self._Ah = self._Aa[: self.n_eq]
+        self._bh = self._ba[: self.n_eq]
+        self._aa_key: tuple | None = None  # (working rows, sides, _c_version) in _Aa[n_eq:]
+        self._c_version = 0  # bumped whenever C or its bounds change
+        self._lohi_version = -1  # _c_version of _lo_n, _hi_n
+        self._no_rows = np.zeros(0, dtype=int)
+        self._no_sides = np.zeros(self.n_in, dtype=bool)
+        # Row whose |value| sets the 'active' tolerance of each inequality row: a contact's
+        # unilateral row (|f_y|) for its three rows, a bound row itself (|u_k|).
+        scale_map = list(range(nc))
+        if friction:
+            scale_map += list(range(nc)) * 2
+        scale_map += list(range(self._n_contact_rows, self.n_in))
+        self._scale_map = np.array(scale_map, dtype=int)
+        self._last_cu = self._last_viol = np.zeros(0)
         self._C = np.zeros((self.n_in, n))
         self._lo = np.full(self.n_in, -np.inf)
         self._hi = np.full(self.n_in, np.inf)
@@ -323,6 +341,7 @@ class TorqueSharingQP:
             raise ParameterError("min_normal_force", min_normal_force, "a finite force [N]")
         self._min_normal_force = f
         self._lo[: self.n_contacts] = f
+        self._c_version += 1
 
     def set_limits(self, lower=None, upper=None) -> None:
         """Store actuator limits (n,) in units of ``u``; only the ``bounded`` indices are used.
@@ -345,6 +364,7 @@ class TorqueSharingQP:
             raise ParameterError(f"lower[{k}]", float(lo_b[k]), f"<= upper[{k}] = {hi_b[k]:g}")
         ncr = self._n_contact_rows
         self._lo[ncr:] = lo_b[idx]
+        self._c_version += 1
         self._hi[ncr:] = hi_b[idx]
         self._bounds_list = list(
             zip(self.bounded, lo_b[idx].tolist(), hi_b[idx].tolist(), strict=True)
@@ -427,30 +447,38 @@ class TorqueSharingQP:
             if out is not None:
                 return out
         # General path: normalised rows, KKT check (relaxed options), proxsuite.
-        self._check_inputs(A, b, S)
-        H, g = self._assemble(A, b, S)
-        x = None
-        solver, status, iters = "kkt", "solved", 0
         if self.fast_path and self.relaxation == "none" and self.n_in:
             # Active-set iterations (H = diag(W), g = 0) from the previous tick's active set,
             # or from none when the equality-constrained optimum broke an inequality: a KKT
             # point (feasible, multipliers of the right sign) is the optimum of the convex QP.
-            start = self._warm_set or (np.zeros(0, dtype=int), np.zeros(self.n_in, dtype=bool))
+            # Inputs are checked for NaN/inf only off this path: a NaN reaches the result's
+            # residuals, which are checked (:meth:`_result_warm`).
+            self._assemble_hard(A, b, S)
+            start = self._warm_set or (self._no_rows, self._no_sides)
             x = self._warm_solve(*start)
             if x is not None:
-                return self._result(x, "solved", "active-set", 0, A, b, S, H, g)
+                return self._result_warm(x, A, b, S)
+            self._check_inputs(A, b, S)
+            H, g = self._H0, np.zeros(n)
             if self._warm_set is not None:
                 self._warm_set = None
                 out = self._fast(A, b, S)  # overwrites the equality buffers with raw rows
                 if out is not None:
                     return out
                 H, g = self._assemble(A, b, S)
-        elif self.fast_path and self._warm_set is not None:
-            # Previous tick's active set, checked by one KKT solve (relaxed options).
-            x = self._polish_with(self._problem(H, g), *self._warm_set)
-            if x is not None:
-                return self._result(x, "solved", "active-set", 0, A, b, S, H, g)
-            self._warm_set = None
+            x = None
+            solver, status, iters = "kkt", "solved", 0
+        else:
+            self._check_inputs(A, b, S)
+            H, g = self._assemble(A, b, S)
+            x = None
+            solver, status, iters = "kkt", "solved", 0
+            if self.fast_path and self._warm_set is not None:
+                # Previous tick's active set, checked by one KKT solve (relaxed options).
+                x = self._polish_with(self._problem(H, g), *self._warm_set)
+                if x is not None:
+                    return self._result(x, "solved", "active-set", 0, A, b, S, H, g)
+                self._warm_set = None
         pb = self._problem(H, g)
         if self.fast_path and self.relaxation != "none":
             x, _ = self._kkt(H, g, pb.A, pb.b)
@@ -558,6 +586,55 @@ class TorqueSharingQP:
             x, status, solver, iters, active, eq_res, share_res, viol, objective
         )
 
+    def _assemble_hard(self, A, b, S) -> None:
+        """:meth:`_assemble` for relaxation ``"none"``: normalised caller rows into the
+        equality buffers (the sharing rows are there already, written by
+        :meth:`_fill_share_rows`), contact rows and normalised bounds only when they changed."""
+        m = self.n_eq_user
+        if m:
+            anorm = np.sqrt(np.einsum("ij,ij->i", A, A))
+            np.maximum(anorm, 1e-300, out=anorm)
+            np.divide(A, anorm[:, None], out=self._Ah[:m])
+            np.divide(b, anorm, out=self._bh[:m])
+        if self.n_contacts:
+            ck = self._contact_key
+            if S.flags.writeable or ck is None or ck[0] is not S or ck[1] != self._mu_list:
+                self._fill_contact_rows(S)
+                self._contact_key = (S, self._mu_list) if not S.flags.writeable else None
+        if self._lohi_version != self._c_version:
+            np.divide(self._lo, self._cnorm, out=self._lo_n)
+            np.divide(self._hi, self._cnorm, out=self._hi_n)
+            self._lohi_version = self._c_version
+
+    def _result_warm(self, x, A, b, S) -> TorqueSharingResult:
+        """Result of an active-set solution, from the row values :meth:`_warm_solve` computed
+        for ``x`` (normalised rows times their norms = the caller's units)."""
+        cn = self._cnorm
+        viol = self._last_viol * cn
+        vmax = float(viol.max())
+        eq_res = float(np.abs(A @ x - b).max()) if A.shape[0] else 0.0
+        if not (math.isfinite(vmax) and math.isfinite(eq_res)):
+            self._check_inputs(A, b, S)
+            raise NoSolutionFound(
+                "non-finite solution", problem=self._problem(self._H0, np.zeros(self.n)),
+                status="solved",
+            )
+        # A row is reported active within 1e-7 of its bound, relative to 1 + |f_y| of its
+        # contact (contact rows) or 1 + |u_k| (bounds).
+        scale = np.abs((self._last_cu * cn).take(self._scale_map))
+        scale += 1.0
+        scale *= -_ACTIVE_TOL
+        labels = self.in_labels
+        active = tuple(labels[r] for r in np.flatnonzero(viol > scale).tolist())
+        xl = x.tolist()
+        share_res = 0.0
+        for i, j, ci, cj in self._share_list:
+            share_res = max(share_res, abs(ci * xl[i] + cj * xl[j]))
+        objective = 0.5 * float(x @ (self._W * x))
+        return TorqueSharingResult(
+            x, "solved", "active-set", 0, active, eq_res, share_res, vmax, objective
+        )
+
     def _assemble(self, A, b, S) -> tuple[np.ndarray, np.ndarray]:
         """Normalised rows into the buffers; returns (H, g)."""
         n, m = self.n, self.n_eq_user
@@ -640,6 +717,7 @@ class TorqueSharingQP:
         cn = np.sqrt(np.einsum("ij,ij->i", C[:ncr], C[:ncr]))
         np.maximum(cn, 1e-300, out=cn)
         self._cnorm[:ncr] = cn
+        self._c_version += 1
         C[:ncr] /= cn[:, None]
 
     def _problem(self, H, g) -> TorqueSharingProblem:
@@ -817,35 +895,42 @@ class TorqueSharingQP:
         """
         work = act.tolist()
         side = at_lo.copy()
+        side_l = side.tolist()
         tol = self.feasibility_tol
+        lo_n, hi_n = self._lo_n, self._hi_n
+        idx = act
         for _ in range(_MAX_SWAPS):
-            idx = np.array(sorted(work), dtype=int)
             sol = self._range_space(idx, side)
             if sol is None:
                 return None
             x, ya, ytol = sol
             worst, drop = ytol, None
-            for r, lo, yk in zip(idx.tolist(), side[idx].tolist(), ya, strict=True):
-                bad = -yk if lo else yk  # λ = −y: an active lower row needs λ <= 0
+            for r, yk in zip(work, ya, strict=True):
+                bad = -yk if side_l[r] else yk  # λ = −y: an active lower row needs λ <= 0
                 if bad > worst:
                     worst, drop = bad, r
             if drop is not None:
                 work.remove(drop)
+                idx = np.array(work, dtype=int)
                 continue
             cu = self._C @ x
-            v_lo = (self._lo_n - cu).tolist()
-            v_hi = (cu - self._hi_n).tolist()
-            m_lo, m_hi = max(v_lo), max(v_hi)
-            if max(m_lo, m_hi) > tol:
-                r = v_lo.index(m_lo) if m_lo >= m_hi else v_hi.index(m_hi)
+            viol = np.maximum(lo_n - cu, cu - hi_n)
+            r = int(viol.argmax())
+            if viol[r] > tol:
                 if r in work:
                     return None  # violated although held at its bound: numerical trouble
                 work.append(r)
-                side[r] = m_lo >= m_hi
+                work.sort()
+                lo_side = bool(lo_n[r] - cu[r] >= cu[r] - hi_n[r])
+                side[r] = lo_side
+                side_l[r] = lo_side
+                idx = np.array(work, dtype=int)
                 continue
-            if self._Ah.shape[0] and _absmax(self._Ah @ x - self._bh) > tol:
+            ne = self.n_eq
+            if ne and _absmax(self._Aa[:ne] @ x - self._ba[:ne]) > tol:
                 return None
             self._warm_set = (idx, side)
+            self._last_cu, self._last_viol = cu, viol
             return x
         return None
 
@@ -854,27 +939,33 @@ class TorqueSharingQP:
         ``H = diag(W)``, ``g = 0``, by the range-space method: ``(A_a W⁻¹ A_aᵀ) y = b_a``,
         ``u = W⁻¹ A_aᵀ y`` (Cholesky, one refinement step); the multipliers of
         ``H u + A_aᵀ λ = 0`` are ``λ = −y``. Returns ``(u, y of the C rows (list), sign
-        tolerance)``, ``None`` if the rows are dependent or the point is not finite."""
-        Ah, bh = self._Ah, self._bh
-        if act.size:
-            Aa = np.concatenate((Ah, self._C[act]))
-            ba = np.concatenate((bh, np.where(at_lo[act], self._lo_n[act], self._hi_n[act])))
-        else:
-            Aa, ba = Ah, bh
-        if not Aa.shape[0]:
+        tolerance)``, ``None`` if the rows are dependent or the point is not finite.
+
+        The working rows live in ``self._Aa`` (equalities first, written in place by
+        :meth:`_assemble`); the rows of C are copied there only when the working set or C
+        changed since the last call (one tick to the next, usually neither)."""
+        ne, k = self.n_eq, act.size
+        if not ne + k:
             return np.zeros(self.n), [], 1e-9
+        key = (act.tobytes(), at_lo[act].tobytes(), self._c_version)
+        if key != self._aa_key:
+            if k:
+                self._Aa[ne : ne + k] = self._C[act]
+                self._ba[ne : ne + k] = np.where(at_lo[act], self._lo_n[act], self._hi_n[act])
+            self._aa_key = key
+        Aa, ba = self._Aa[: ne + k], self._ba[: ne + k]
         AW = Aa * self._W_inv
-        c, info = _POTRF(AW @ Aa.T)
+        c, y, info = _POSV(AW @ Aa.T, ba)
         if info != 0:
             return None  # dependent rows
-        y, info = _POTRS(c, ba)
-        x = AW.T @ y
+        x = y @ AW
         dy, _ = _POTRS(c, ba - Aa @ x)
         y += dy
-        x = AW.T @ y
-        if not math.isfinite(float(x.sum())):
+        x = y @ AW
+        ymax = float(np.abs(y).max())
+        if not math.isfinite(ymax):
             return None
-        return x, y[Ah.shape[0] :].tolist(), 1e-9 * max(1.0, _absmax(y))
+        return x, y[ne:].tolist(), 1e-9 * max(1.0, ymax)
 
     def _polish_with(self, pb: TorqueSharingProblem, act: np.ndarray, at_lo: np.ndarray):
         """KKT solve with rows ``act`` of C held at their bound; None unless optimal."""
