@@ -35,6 +35,7 @@ import pinocchio as pin
 from .._validate import require_choice, require_int, require_positive, require_range
 from ..errors import ParameterError, RunInterrupted
 from ..log import GaitLog, LogRecorder
+from . import _ckernel
 from .contact import ContactParameters, FootContacts, foot_contacts_from_snapshot
 from .model import SIDES, HumanModel
 
@@ -217,8 +218,9 @@ class Simulator:
         # the last evaluation used (_ze); _hb = time since the committed state [s] of the
         # evaluation (dt for semi-implicit Euler: the deflection follows the slip velocity
         # of the state the force acts at; the stage time for rk4 / Dormand-Prince)
-        self._zc = [0.0] * n
-        self._ze = [0.0] * n
+        # per-sphere buffers of the last evaluation, rows: depth [m], volume [m³], f_x [N],
+        # f_z [N], p_x [m], p_z [m], slip [m/s], z_eval [m], z_committed [m]
+        self._sph = np.zeros((9, n))
         self._hb0 = self.dt if self.integrator == "semi_implicit" else 0.0
         self._hb = self._hb0
         self._J = self.data.J  # live view, updated by computeJointJacobians
@@ -229,27 +231,112 @@ class Simulator:
         self._cmf = float(h.midfoot_damping)
         self._rmf = float(h.midfoot_rest_angle)
         self._tau_buf = np.zeros(nv)
-        # last contact evaluation (per sphere)
-        self._depth = [0.0] * n
-        self._vol = [0.0] * n
-        self._fx = [0.0] * n
-        self._fz = [0.0] * n
-        self._px = [0.0] * n
-        self._pz = [0.0] * n
-        self._slip = [0.0] * n
         self._t = 0.0
         self._ix = h.idx_v("base_x")
         self._iz = h.idx_v("base_z")
         self._ip = h.idx_v("base_pitch")
         self._knee_hip = [h.frame_id(f"{s}_{j}") for s in SIDES for j in ("hip", "knee")]
         self._ankle = [h.frame_id(f"{s}_ankle") for s in SIDES]
+        self._setup_kernel()
+
+    def _setup_kernel(self) -> None:
+        """Tables of the compiled evaluation (:mod:`._ckernel`); ``_kern`` None = pure Python.
+
+        The kernel runs on flat ground only (a ``ground_height`` callable is Python) and with
+        ``SLIPCTL_NO_CKERNEL`` unset.
+        """
+        m, nv, n = self.model, self.model.nv, len(self._geom)
+        self._x = np.zeros(3 * nv)  # q, v, tau the kernel reads (and Euler updates)
+        self._xq, self._xv, self._xt = self._x[:nv], self._x[nv : 2 * nv], self._x[2 * nv :]
+        self._out = np.zeros(nv)  # generalised force passed to pin.aba
+        self._tcb = np.zeros(nv + 1)  # contact torques + any-contact flag
+        kern = _ckernel.load() if self.ground_height is None else None
+        if kern is None or max(m.njoints, n) > _ckernel.MAX_JOINTS:
+            self._kern = None
+            return
+        groups = []
+        for members, cols in self._joint_groups:
+            groups += [len(members), *members, len(cols), *cols]
+        itab = [nv, m.njoints, n, len(self._tree), len(self._tree_v), len(self._joint_groups),
+                len(self._mf), self._iz, self._ip, 0]
+        for jid, par, k, _ in self._tree:
+            itab += [jid, par, k]
+        for jid, par, k in self._tree_v:
+            itab += [jid, par, k]
+        for _, jid, col, _, _, _ in self._geom:
+            itab += [jid, col]
+        itab += groups
+        itab[9] = len(itab)  # offset of the midfoot indices
+        itab += self._mf
+        dtab = [self._kv, self._av, self._mu, self._vs2, self._kb, self._cb, self._zmax,
+                self._hb, 1.0 if self._bristle else 0.0, self._kmf, self._cmf, self._rmf,
+                _PI3, self.dt, self.fall.min_torso_height, self.fall.max_pitch]
+        dtab += [t[3] for t in self._tree]
+        for R, _, _, sgn, rx, rz in self._geom:
+            dtab += [R, sgn, rx, rz]
+        self._itab = np.array(itab, dtype=np.int32)
+        self._dtab = np.array(dtab, dtype=float)
+        ddq = self.data.ddq  # live view, written by pin.aba
+        if ddq.flags["OWNDATA"]:  # pragma: no cover - binding behaviour changed
+            raise RuntimeError("pin data.ddq is not a view")
+        self._ddq = ddq
+        bufs = (self._J, self._x, self._out, self._sph, self._dtab, self._itab, ddq, self._tcb)
+        self._ctx = np.array([b.ctypes.data for b in bufs], dtype=np.uint64)
+        self._ctx_p = self._ctx.ctypes.data
+        self._kern = kern
+        self._keval, self._keuler, self._kfinish = kern[0], kern[1], kern[2]
+
+    # per-sphere views of the last evaluation (lists; tests and the log read them)
+    @property
+    def _depth(self) -> list[float]:
+        return self._sph[0].tolist()
+
+    @property
+    def _vol(self) -> list[float]:
+        return self._sph[1].tolist()
+
+    @property
+    def _fx(self) -> list[float]:
+        return self._sph[2].tolist()
+
+    @property
+    def _fz(self) -> list[float]:
+        return self._sph[3].tolist()
+
+    @property
+    def _px(self) -> list[float]:
+        return self._sph[4].tolist()
+
+    @property
+    def _pz(self) -> list[float]:
+        return self._sph[5].tolist()
+
+    @property
+    def _slip(self) -> list[float]:
+        return self._sph[6].tolist()
+
+    @property
+    def _ze(self) -> list[float]:
+        return self._sph[7].tolist()
 
     # ------------------------------------------------------------------ physics
-    def _contact_tau(self, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+    def _contact_tau(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Evaluate the contacts at ``(q, v)`` into the per-sphere buffers (compiled kernel or
+        :meth:`_contact_tau_py`). Needs ``data.J`` up to date."""
+        if self._kern is None:
+            self._contact_tau_py(q, v)
+            return
+        self._xq[:] = q
+        self._xv[:] = v
+        self._dtab[7] = self._hb
+        self._keval(self._ctx_p)
+
+    def _contact_tau_py(self, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
         """Contact generalised forces at ``(q, v)`` [N or N·m] (None if no sphere touches).
 
-        Fills the per-sphere buffers read by :meth:`contacts`. Needs ``data.J`` up to date.
-        Plain-float Python on purpose: for 4 spheres and 11 joints it is cheaper than numpy.
+        The pure-Python reference of the compiled kernel (:mod:`._ckernel`, same operation
+        order). Fills the per-sphere buffers read by :meth:`contacts`. Needs ``data.J`` up to
+        date. Plain floats on purpose: for 4 spheres and 11 joints they are cheaper than numpy.
         """
         j0, j2, j4 = self._J[::2].tolist()  # world rows v_x, v_z, w_y at the origin
         ql = q.tolist()
@@ -258,9 +345,10 @@ class Simulator:
         for jid, par, k, sgn in self._tree:
             phi[jid] = phi[par] + sgn * ql[k]
         ground = self.ground_height
-        depth, px_l, pz_l = self._depth, self._px, self._pz
-        vol, fx_l, fz_l, slip_l = self._vol, self._fx, self._fz, self._slip
-        ze = self._ze
+        n = len(self._geom)
+        depth, px_l, pz_l = [0.0] * n, [0.0] * n, [0.0] * n
+        vol, fx_l, fz_l, slip_l = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        ze = [0.0] * n
         any_contact = False
         for i, (R, jid, col, sgn, rx, rz) in enumerate(self._geom):
             ph = phi[jid]
@@ -273,10 +361,10 @@ class Simulator:
             depth[i] = d
             px_l[i] = px
             pz_l[i] = zg
-            vol[i] = fx_l[i] = fz_l[i] = slip_l[i] = ze[i] = 0.0
             if d > 0.0:
                 any_contact = True
         if not any_contact:
+            self._sph[:8] = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
             return None
         vl = v.tolist()
         # world spatial velocity (at the origin) of every joint: V_j = V_parent + J_j v_j
@@ -287,7 +375,7 @@ class Simulator:
             bz[jid] = bz[par] + j2[k] * vk
             bw[jid] = bw[par] + j4[k] * vk
         kv, av, mu, vs2 = self._kv, self._av, self._mu, self._vs2
-        bristle, zc, hb = self._bristle, self._zc, self._hb
+        bristle, zc, hb = self._bristle, self._sph[8].tolist(), self._hb
         kb, cb, zmax = self._kb, self._cb, self._zmax
         wrench = self._wrench
         for i, (R, jid, _, _, _, _) in enumerate(self._geom):
@@ -328,6 +416,7 @@ class Simulator:
                 my += w[2]
             for k in cols_k:
                 tau[k] = j0[k] * fx + j2[k] * fz + j4[k] * my
+        self._sph[:8] = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
         return np.array(tau)
 
     def _ground_at(self, x: float) -> float:
@@ -352,7 +441,17 @@ class Simulator:
 
     def _accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
         pin.computeJointJacobians(self.model, self.data, q)
-        return self._finish_accel(q, v, tau, self._contact_tau(q, v), t)
+        if self._kern is None:
+            return self._finish_accel(q, v, tau, self._contact_tau_py(q, v), t)
+        self._xq[:] = q
+        self._xv[:] = v
+        self._xt[:] = tau
+        self._dtab[7] = self._hb
+        self._keval(self._ctx_p)
+        out = self._out
+        if self.external_wrench is not None:
+            self._add_wrench(out, t)
+        return pin.aba(self.model, self.data, q, v, out)
 
     def acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float = 0.0
@@ -402,20 +501,9 @@ class Simulator:
         return self._last_contacts()
 
     def _last_contacts(self) -> FootContacts:
+        rows = self._sph[:8].tolist()
         return foot_contacts_from_snapshot(
-            (
-                self._names,
-                tuple(self._depth),
-                tuple(self._vol),
-                tuple(self._fx),
-                tuple(self._fz),
-                tuple(self._px),
-                tuple(self._pz),
-                tuple(self._slip),
-                tuple(self._ze),
-            ),
-            self._left_idx,
-            self._right_idx,
+            (self._names, *map(tuple, rows)), self._left_idx, self._right_idx
         )
 
     # ------------------------------------------------------------------ bristle state
@@ -423,7 +511,7 @@ class Simulator:
     def bristle_deflection(self) -> tuple[float, ...]:
         """Committed bristle deflections [m], one per contact sphere (``human.contact_spheres``
         order); zeros with ``friction_model="coulomb"``."""
-        return tuple(self._zc)
+        return tuple(self._sph[8].tolist())
 
     def reset_contact_state(self, deflection: Any = None) -> None:
         """Set the bristle deflections [m] (None: relaxed, zeros). :meth:`run` starts relaxed.
@@ -431,19 +519,20 @@ class Simulator:
         Raises:
             ParameterError: wrong length, non-finite, or beyond ``μ / k_b``.
         """
-        n = len(self._zc)
+        zc = self._sph[8]
+        n = zc.shape[0]
         if deflection is None:
-            self._zc[:] = [0.0] * n
+            zc[:] = 0.0
             return
         z = np.asarray(deflection, dtype=float)
         if z.shape != (n,) or not np.isfinite(z).all() or np.abs(z).max() > self._zmax:
             raise ParameterError(
                 "deflection", deflection, f"{n} finite values in ±{self._zmax:g} m"
             )
-        self._zc[:] = z.tolist()
+        zc[:] = z
 
     def _commit(self) -> None:
-        self._zc[:] = self._ze
+        self._sph[8] = self._sph[7]
 
     # ------------------------------------------------------------------ integration
     def _step_raw(
@@ -589,14 +678,15 @@ class Simulator:
         self, rec: LogRecorder, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray
     ) -> None:
         vals: dict[str, Any] = {"q": q, "v": v, "tau": tau}
+        _, _, fx_l, fz_l, px_l, pz_l = self._sph[:6].tolist()
         for side in SIDES:
             fx = fz = mx = mz = 0.0
             for i, sd in enumerate(self._sides):
-                if sd == side and self._fz[i] > 0.0:
-                    fx += self._fx[i]
-                    fz += self._fz[i]
-                    mx += self._fz[i] * self._px[i]
-                    mz += self._fz[i] * self._pz[i]
+                if sd == side and fz_l[i] > 0.0:
+                    fx += fx_l[i]
+                    fz += fz_l[i]
+                    mx += fz_l[i] * px_l[i]
+                    mz += fz_l[i] * pz_l[i]
             vals[f"grf_{side}"] = (fx, fz)
             vals[f"cop_{side}"] = (mx / fz, mz / fz) if fz > 0.0 else (math.nan, math.nan)
             vals[f"normal_force_{side}"] = fz
@@ -692,57 +782,124 @@ class Simulator:
         m, d = self.model, self.data
         tau = zero
         interrupted = False
+        fast = semi and self._kern is not None
+        xq, xv, xt = self._xq, self._xv, self._xt
         try:
-            while True:
-                done = (steps >= n_steps) if n_steps is not None else (t >= t_end - 1e-12)
-                # contact state at (q, v), for the controller and the log
-                pin.computeJointJacobians(m, d, q)
-                tc = self._contact_tau(q, v)
-                if controller is not None:
-                    tau = np.asarray(controller(t, q, v, self._last_contacts()), dtype=float)
-                    if tau.shape != (nv,) or not np.isfinite(tau).all() or tau[:3].any():
-                        raise ParameterError(
-                            "controller output",
-                            f"<shape {tau.shape}>",
-                            f"a finite ({nv},) torque vector, zeros on the base",
+            if fast:
+                # compiled path: the state lives in the kernel's buffer (q, v, tau), the
+                # kernel evaluates the contacts + midfoot into _out, pin.aba writes data.ddq,
+                # the kernel's Euler update reads it and checks finiteness and the torso
+                # height/pitch (flat ground). Same arithmetic as the Python loop below.
+                xq[:] = q
+                xv[:] = v
+                xt[:] = 0.0
+                dtab = self._dtab
+                dtab[7] = self._hb = self.dt
+                dtab[13] = self.dt
+                lo, hi = (self.fall.min_torso_height, self.fall.max_pitch) if stop_on_fall else (
+                    -math.inf, math.inf)
+                dtab[14], dtab[15] = lo, hi
+                ctx, keval, keuler, kfinish = self._ctx_p, self._keval, self._keuler, self._kfinish
+                jac, aba, out, wrench = pin.computeJointJacobians, pin.aba, self._out, (
+                    self.external_wrench is not None)
+                dt = self.dt
+                while True:
+                    done = steps >= n_steps
+                    jac(m, d, xq)
+                    keval(ctx)
+                    if controller is not None:
+                        tau = np.asarray(
+                            controller(t, xq.copy(), xv.copy(), self._last_contacts()), dtype=float
                         )
-                if steps % log_every == 0 or done:
-                    self._record(rec, t, q, v, tau)
-                if done:
-                    break
-                if semi:
-                    # reuse the contact evaluation just done: only the aba is left
-                    a = self._finish_accel(q, v, tau, tc, t)
-                    self._commit()
-                    v = v + self.dt * a
-                    q = q + self.dt * v
-                    t = t0 + (steps + 1) * self.dt
-                elif adaptive:
-                    hh = min(h, t_end - t)
-                    q, v, taken, h = self._dopri_step(q, v, tau, t, hh)
-                    t += taken
-                else:
-                    q, v = self._step_raw(q, v, tau, t, self.dt)
-                    t = t0 + (steps + 1) * self.dt
-                steps += 1
-                if bar is not None:
-                    bar.update(1 if n_steps is not None else taken)
-                if not (math.isfinite(float(q.sum())) and math.isfinite(float(v.sum()))):
-                    fell, fall_time, reason = True, t, "non-finite state"
-                    break
-                if stop_on_fall:
-                    reason = self._fall_reason(q)
-                    if not reason and steps % body_every == 0:
-                        reason = self._body_below_ground(q)
+                        if tau.shape != (nv,) or not np.isfinite(tau).all() or tau[:3].any():
+                            raise ParameterError(
+                                "controller output",
+                                f"<shape {tau.shape}>",
+                                f"a finite ({nv},) torque vector, zeros on the base",
+                            )
+                        xt[:] = tau
+                        kfinish(ctx)
+                    if steps % log_every == 0 or done:
+                        self._record(rec, t, xq, xv, tau)
+                    if done:
+                        break
+                    if wrench:
+                        self._add_wrench(out, t)
+                    aba(m, d, xq, xv, out)
+                    code = keuler(ctx)
+                    steps += 1
+                    t = t0 + steps * dt
+                    if bar is not None:
+                        bar.update(1)
+                    if code:
+                        if code == 1:
+                            fell, fall_time, reason = True, t, "non-finite state"
+                            break
+                        reason = self._fall_reason(xq)
+                    elif stop_on_fall and steps % body_every == 0:
+                        reason = self._body_below_ground(xq)
                     if reason:
                         fell, fall_time = True, t
-                        pin.computeJointJacobians(m, d, q)
-                        self._contact_tau(q, v)
-                        self._record(rec, t, q, v, tau)
+                        jac(m, d, xq)
+                        keval(ctx)
+                        self._record(rec, t, xq, xv, tau)
                         break
+            else:
+                while True:
+                    done = (steps >= n_steps) if n_steps is not None else (t >= t_end - 1e-12)
+                    # contact state at (q, v), for the controller and the log
+                    pin.computeJointJacobians(m, d, q)
+                    if self._kern is None:
+                        tc = self._contact_tau_py(q, v)
+                    else:
+                        self._contact_tau(q, v)
+                    if controller is not None:
+                        tau = np.asarray(controller(t, q, v, self._last_contacts()), dtype=float)
+                        if tau.shape != (nv,) or not np.isfinite(tau).all() or tau[:3].any():
+                            raise ParameterError(
+                                "controller output",
+                                f"<shape {tau.shape}>",
+                                f"a finite ({nv},) torque vector, zeros on the base",
+                            )
+                    if steps % log_every == 0 or done:
+                        self._record(rec, t, q, v, tau)
+                    if done:
+                        break
+                    if semi:
+                        # reuse the contact evaluation just done: only the aba is left
+                        a = self._finish_accel(q, v, tau, tc, t)
+                        self._commit()
+                        v = v + self.dt * a
+                        q = q + self.dt * v
+                        t = t0 + (steps + 1) * self.dt
+                    elif adaptive:
+                        hh = min(h, t_end - t)
+                        q, v, taken, h = self._dopri_step(q, v, tau, t, hh)
+                        t += taken
+                    else:
+                        q, v = self._step_raw(q, v, tau, t, self.dt)
+                        t = t0 + (steps + 1) * self.dt
+                    steps += 1
+                    if bar is not None:
+                        bar.update(1 if n_steps is not None else taken)
+                    if not (math.isfinite(float(q.sum())) and math.isfinite(float(v.sum()))):
+                        fell, fall_time, reason = True, t, "non-finite state"
+                        break
+                    if stop_on_fall:
+                        reason = self._fall_reason(q)
+                        if not reason and steps % body_every == 0:
+                            reason = self._body_below_ground(q)
+                        if reason:
+                            fell, fall_time = True, t
+                            pin.computeJointJacobians(m, d, q)
+                            self._contact_tau(q, v)
+                            self._record(rec, t, q, v, tau)
+                            break
         except KeyboardInterrupt:  # Ctrl-C: keep what was simulated (RunInterrupted below)
             interrupted = True
         finally:
+            if fast:
+                q, v = xq.copy(), xv.copy()
             if bar is not None:
                 bar.close()
         if fell:
@@ -784,8 +941,12 @@ class Simulator:
         for i in self._mf:
             buf[i] -= k * (q.item(i) - r0) + c * v.item(i)
         if self.external_wrench is not None:
-            fx, fz, my = self._wrench_at(t)
-            buf[self._ix] += fx
-            buf[self._iz] += fz
-            buf[self._ip] += my * self._rot_sign[self._ip]
+            self._add_wrench(buf, t)
         return pin.aba(self.model, self.data, q, v, buf)
+
+    def _add_wrench(self, buf: np.ndarray, t: float) -> None:
+        """Add the push at ``t`` [s] (torso COM: f_x, f_z [N], m_y [N·m]) to ``buf``."""
+        fx, fz, my = self._wrench_at(t)
+        buf[self._ix] += fx
+        buf[self._iz] += fz
+        buf[self._ip] += my * self._rot_sign[self._ip]

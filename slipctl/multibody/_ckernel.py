@@ -1,0 +1,285 @@
+"""Optional compiled kernel of the simulator's contact evaluation and Euler update (ctypes).
+
+The same arithmetic as :meth:`Simulator._contact_tau_py` and the semi-implicit Euler update of
+:meth:`Simulator.run`, written in C in the same operation order and compiled without
+floating-point contraction (``-ffp-contract=off``, no fast-math) so both paths give the same
+doubles (``tests/test_simulator_speed_paths.py`` checks them against each other). It exists
+because the plain-float Python evaluation of four contacts costs ≈ 20 µs against ≈ 6 µs for the
+``pin.aba`` it feeds (docs/multibody.md, "Speed"). Rigid-body dynamics stays ``pin.aba``.
+
+The library is compiled lazily with the system ``cc`` into
+``$SLIPCTL_CACHE_DIR/ckernel/<source hash>/`` (default ``~/.cache/slipctl``) on the first
+:func:`load`; without a compiler, or with ``SLIPCTL_NO_CKERNEL=1`` in the environment, :func:`load`
+returns None and the simulator uses its pure-Python path.
+
+Table layouts (built by the simulator, read here):
+
+* ``ctx`` (uint64 addresses): ``J`` (data.J, 6 × nv column-major), ``x`` (q, v, tau: 3 nv),
+  ``out`` (nv generalised force), ``sph`` (9 × n: depth, volume, fx, fz, px, pz, slip, z_eval,
+  z_committed), ``dtab``, ``itab``, ``ddq`` (data.ddq, nv), ``tcb`` (nv contact torques +
+  any-contact flag).
+* ``dtab``: kv, av, mu, vs², kb, cb, z_max, hb, bristle (0/1), k_mf, c_mf, rest_mf, π/3, dt,
+  min torso height, max pitch; then one rotation sign per revolute tree entry; then per sphere
+  R, sign, r_x, r_z.
+* ``itab``: nv, njoints, n, n_rot, n_vel, n_groups, n_mf, i_z, i_pitch, offset of the
+  midfoot indices; then n_rot × (joint,
+  parent, v index); n_vel × (joint, parent, v index); n × (joint, column); per group
+  (n_members, members..., n_cols, cols...); n_mf midfoot v indices.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+#: Largest joint count the kernel's stack workspace holds.
+MAX_JOINTS = 64
+
+_SOURCE = r"""
+#include <math.h>
+#include <stdint.h>
+
+#define MAXJ 64
+#define NHEAD 10
+
+/* out = contact torques (if any sphere penetrates) + tau, minus the midfoot spring-damper
+   (the operation order of Simulator._finish_accel). */
+void slip_finish(const uint64_t *ctx)
+{
+    const double *x = (const double *)(uintptr_t)ctx[1];
+    double *out = (double *)(uintptr_t)ctx[2];
+    const double *dt = (const double *)(uintptr_t)ctx[4];
+    const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
+    const double *tcb = (const double *)(uintptr_t)ctx[7];
+    const int nv = it[0], nmf = it[6];
+    const int32_t *mf = it + it[9];
+    const double *q = x, *v = x + nv, *tau = x + 2 * nv;
+    int k;
+    if (tcb[nv] != 0.0) {
+        for (k = 0; k < nv; k++) {
+            out[k] = tcb[k];
+            out[k] += tau[k];
+        }
+    } else {
+        for (k = 0; k < nv; k++) out[k] = tau[k];
+    }
+    for (k = 0; k < nmf; k++) {
+        const int kk = mf[k];
+        out[kk] -= dt[9] * (q[kk] - dt[11]) + dt[10] * v[kk];
+    }
+}
+
+/* Contact generalised forces into tcb (tcb[nv] = 1 if any sphere penetrates), the per-sphere
+   buffers into sph, then slip_finish. Returns the any-contact flag. */
+int slip_eval(const uint64_t *ctx)
+{
+    const double *J = (const double *)(uintptr_t)ctx[0];
+    const double *x = (const double *)(uintptr_t)ctx[1];
+    double *sph = (double *)(uintptr_t)ctx[3];
+    const double *dt = (const double *)(uintptr_t)ctx[4];
+    const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
+    double *tcb = (double *)(uintptr_t)ctx[7];
+    const int nv = it[0], n = it[2], nrot = it[3], nvel = it[4], ngr = it[5];
+    const double *q = x, *v = x + nv;
+    const double kv = dt[0], av = dt[1], mu = dt[2], vs2 = dt[3], kb = dt[4], cb = dt[5];
+    const double zmax = dt[6], hb = dt[7], pi3 = dt[12];
+    const int bristle = dt[8] != 0.0;
+    const double *sgn_rot = dt + 16;
+    const double *geo = dt + 16 + nrot;
+    const int32_t *trot = it + NHEAD;
+    const int32_t *tvel = trot + 3 * nrot;
+    const int32_t *gint = tvel + 3 * nvel;
+    const int32_t *grp = gint + 2 * n;
+    double *depth = sph, *vol = sph + n, *fxl = sph + 2 * n, *fzl = sph + 3 * n;
+    double *pxl = sph + 4 * n, *pzl = sph + 5 * n, *slipl = sph + 6 * n, *ze = sph + 7 * n;
+    const double *zc = sph + 8 * n;
+    double phi[MAXJ], bx[MAXJ], bz[MAXJ], bw[MAXJ], wr[3 * MAXJ];
+    int any = 0, i, r, k;
+    for (i = 0; i < MAXJ; i++) phi[i] = bx[i] = bz[i] = bw[i] = 0.0;
+    /* absolute pitch of every joint frame: phi_j = phi_parent + s_j q_j */
+    for (r = 0; r < nrot; r++)
+        phi[trot[3 * r]] = phi[trot[3 * r + 1]] + sgn_rot[r] * q[trot[3 * r + 2]];
+    /* sphere centres: a revolute column holds its axis point, J0 = -s a_z, J2 = s a_x */
+    for (i = 0; i < n; i++) {
+        const double R = geo[4 * i], s = geo[4 * i + 1], rx = geo[4 * i + 2];
+        const double rz = geo[4 * i + 3];
+        const int jid = gint[2 * i], col = gint[2 * i + 1];
+        const double c = cos(phi[jid]), sn = sin(phi[jid]);
+        const double px = J[2 + 6 * col] * s + c * rx + sn * rz;
+        const double pz = -J[6 * col] * s - sn * rx + c * rz;
+        const double d = 0.0 - pz + R;
+        depth[i] = d;
+        pxl[i] = px;
+        pzl[i] = 0.0;
+        vol[i] = fxl[i] = fzl[i] = slipl[i] = ze[i] = 0.0;
+        if (d > 0.0) any = 1;
+    }
+    for (k = 0; k < nv; k++) tcb[k] = 0.0;
+    tcb[nv] = any ? 1.0 : 0.0;
+    if (any) {
+        /* world spatial velocity (at the origin) of every joint: V_j = V_parent + J_j v_j */
+        for (r = 0; r < nvel; r++) {
+            const int jid = tvel[3 * r], par = tvel[3 * r + 1], kk = tvel[3 * r + 2];
+            const double vk = v[kk];
+            bx[jid] = bx[par] + J[6 * kk] * vk;
+            bz[jid] = bz[par] + J[2 + 6 * kk] * vk;
+            bw[jid] = bw[par] + J[4 + 6 * kk] * vk;
+        }
+        for (i = 0; i < n; i++) {
+            const double R = geo[4 * i], d = depth[i];
+            const int jid = gint[2 * i];
+            double px, zg, wy, dd, V, fn, ft, slip;
+            if (d <= 0.0) {
+                wr[3 * i] = wr[3 * i + 1] = wr[3 * i + 2] = 0.0;
+                continue;
+            }
+            px = pxl[i];
+            zg = pzl[i];
+            wy = bw[jid];
+            dd = d < 2.0 * R ? d : 2.0 * R;
+            V = pi3 * dd * dd * (3.0 * R - dd);
+            fn = kv * V * (1.0 - av * (bz[jid] - wy * px));
+            slip = bx[jid] + wy * zg;
+            if (fn <= 0.0) {
+                fn = ft = 0.0;
+            } else if (bristle) {
+                double z = zc[i] + hb * slip, rr;
+                z = z > zmax ? zmax : (z < -zmax ? -zmax : z);
+                rr = kb * z + cb * slip;
+                ft = -fn * (rr > mu ? mu : (rr < -mu ? -mu : rr));
+                ze[i] = z;
+            } else {
+                ft = -mu * fn * slip / sqrt(slip * slip + vs2);
+            }
+            vol[i] = V;
+            fxl[i] = ft;
+            fzl[i] = fn;
+            slipl[i] = slip;
+            wr[3 * i] = ft;
+            wr[3 * i + 1] = fn;
+            wr[3 * i + 2] = zg * ft - px * fn;
+        }
+        /* tau_k = J_k . (sum of the wrenches of the spheres supported by joint k) */
+        for (r = 0; r < ngr; r++) {
+            const int nm = *grp++;
+            const int32_t *mem = grp;
+            int nc, j;
+            double fx = 0.0, fz = 0.0, my = 0.0;
+            grp += nm;
+            nc = *grp++;
+            for (j = 0; j < nm; j++) {
+                fx += wr[3 * mem[j]];
+                fz += wr[3 * mem[j] + 1];
+                my += wr[3 * mem[j] + 2];
+            }
+            for (j = 0; j < nc; j++) {
+                const int kk = grp[j];
+                tcb[kk] = J[6 * kk] * fx + J[2 + 6 * kk] * fz + J[4 + 6 * kk] * my;
+            }
+            grp += nc;
+        }
+    }
+    slip_finish(ctx);
+    return any;
+}
+
+/* Semi-implicit Euler from data.ddq: v += dt a, q += dt v; commit the bristle deflections.
+   Returns 0, 1 (non-finite state) or 2 (torso COM below the height or |pitch| beyond the
+   limit; flat ground). */
+int slip_euler(const uint64_t *ctx)
+{
+    double *x = (double *)(uintptr_t)ctx[1];
+    double *sph = (double *)(uintptr_t)ctx[3];
+    const double *dt = (const double *)(uintptr_t)ctx[4];
+    const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
+    const double *a = (const double *)(uintptr_t)ctx[6];
+    const int nv = it[0], n = it[2], iz = it[7], ip = it[8];
+    const double h = dt[13];
+    double *q = x, *v = x + nv;
+    int k, bad = 0;
+    for (k = 0; k < nv; k++) {
+        v[k] = v[k] + h * a[k];
+        q[k] = q[k] + h * v[k];
+        if (!isfinite(v[k]) || !isfinite(q[k])) bad = 1;
+    }
+    for (k = 0; k < n; k++) sph[8 * n + k] = sph[7 * n + k];
+    if (bad) return 1;
+    if (q[iz] < dt[14] || fabs(q[ip]) > dt[15]) return 2;
+    return 0;
+}
+"""
+
+_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-std=c99")
+
+_cached: tuple | None = None
+_tried = False
+
+
+def source_hash() -> str:
+    """SHA-256 (first 16 hex digits) of the C source and compiler flags."""
+    return hashlib.sha256((_SOURCE + " ".join(_FLAGS)).encode()).hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("SLIPCTL_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "slipctl"
+    )
+    return Path(root) / "ckernel" / source_hash()
+
+
+def _compile(lib: Path) -> bool:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return False
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        src = Path(tmp) / "slip_kernel.c"
+        src.write_text(_SOURCE)
+        so = Path(tmp) / "slip_kernel.so"
+        try:
+            subprocess.run(
+                [cc, *_FLAGS, "-o", str(so), str(src), "-lm"],
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
+        except (OSError, subprocess.SubprocessError):
+            return False
+        os.replace(so, lib)  # atomic: a concurrent loader sees the old file or the whole new one
+    return True
+
+
+def load() -> tuple | None:
+    """``(slip_eval, slip_euler, slip_finish, dll)``: ctypes functions of one ``uint64*``
+    argument (the simulator's address table), or None.
+
+    None when ``SLIPCTL_NO_CKERNEL`` is set to a non-empty value other than ``0``, when no C
+    compiler is found, or when compiling/loading fails (then the pure-Python path runs).
+    Compiled once per source hash; later calls return the loaded library.
+    """
+    global _cached, _tried
+    if os.environ.get("SLIPCTL_NO_CKERNEL", "") not in ("", "0"):
+        return None
+    if _tried:
+        return _cached
+    _tried = True
+    try:
+        lib = _cache_dir() / "slip_kernel.so"
+        if not lib.exists() and not _compile(lib):
+            return None
+        dll = ctypes.CDLL(str(lib))
+    except OSError:
+        return None
+    fns = []
+    for name in ("slip_eval", "slip_euler", "slip_finish"):
+        f = getattr(dll, name)
+        f.argtypes = [ctypes.c_void_p]
+        f.restype = ctypes.c_int if name != "slip_finish" else None
+        fns.append(f)
+    _cached = (fns[0], fns[1], fns[2], dll)
+    return _cached
