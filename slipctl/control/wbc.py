@@ -31,6 +31,7 @@ still is rolling without slipping, so a landing heel can roll onto the fore foot
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -282,21 +283,26 @@ class WholeBodyController:
         )
         self._radius = {c.name: float(c.radius) for c in human.contact_spheres}
         self._fid = {c.name: int(c.frame_id) for c in human.contact_spheres}
-        self._qp_cache: dict[tuple[str, ...], object] = {}
-        self._qp_ready: set[tuple[str, ...]] = set()
+        self._qp_cache: dict[tuple, object] = {}
+        self._qp_ready: set[tuple] = set()
+        self._layouts: dict[tuple, _QpLayout] = {}
         self._tau_prev: np.ndarray | None = None
-        self._post_mask = np.zeros(nv)
-        self._post_mask[self._act] = 1.0
-        self._post_diag = np.diag(self._post_mask)
-        self._tril = np.tril_indices(nv, -1)
+        # Lower triangle of the (nv, nv) inertia matrix, as flat indices into M and into Mᵀ
+        # (crba / computeAllTerms fill the upper triangle only).
+        lo_i, lo_j = np.tril_indices(nv, -1)
+        self._tril_flat = lo_i * nv + lo_j
+        self._triu_flat = lo_j * nv + lo_i
         self._mf_k = float(human.midfoot_stiffness)
         self._mf_d = float(human.midfoot_damping)
         self._mf_q0 = float(human.midfoot_rest_angle)
-        self._zeros_nv = np.zeros(nv)
         margin = self.params.limit_margin
         self._q_lo = np.asarray(human.q_min, dtype=float)[self._act] + margin
         self._q_hi = np.asarray(human.q_max, dtype=float)[self._act] - margin
-        self._eye_nv = np.eye(nv)
+        # Unactuated rows of the dynamics kept as equalities (module docstring).
+        self._un = self._unact if not self.params.lock_midfoot else self._unact[:3]
+        self._neg_tau_max = -self._tau_max
+        self._task_idx: dict[tuple[int, ...], tuple[np.ndarray, tuple]] = {}
+        self._proxqp = None
 
     def reset(self) -> None:
         """Forget the previous torque (rate limit) and warm starts."""
@@ -311,11 +317,15 @@ class WholeBodyController:
             self._fid[name] = fid
         return fid
 
-    def _qp(self, key: tuple[str, ...], n: int, n_eq: int, n_in: int):
-        from .._proxsuite import proxqp as _proxqp
+    def _proxqp_module(self):
+        if self._proxqp is None:
+            from .._proxsuite import proxqp as _proxqp
 
-        proxqp = _proxqp()
+            self._proxqp = _proxqp()
+        return self._proxqp
 
+    def _qp(self, key: tuple, n: int, n_eq: int, n_in: int):
+        proxqp = self._proxqp_module()
         qp = self._qp_cache.get(key)
         if qp is None:
             qp = proxqp.dense.QP(n, n_eq, n_in)
@@ -328,10 +338,29 @@ class WholeBodyController:
             self._qp_cache[key] = qp
         return qp
 
+    def _layout(self, key: tuple, contacts: tuple[ContactPoint, ...]) -> _QpLayout:
+        lay = self._layouts.get(key)
+        if lay is None:
+            lay = self._layouts[key] = _QpLayout(self, contacts)
+        return lay
+
+    def _joint_index(self, joints: tuple[int, ...]) -> tuple[np.ndarray, tuple]:
+        """``(idx, np.ix_(idx, idx))`` of a task's joint tuple (cached)."""
+        hit = self._task_idx.get(joints)
+        if hit is None:
+            idx = np.asarray(joints, dtype=int)
+            hit = self._task_idx[joints] = (idx, np.ix_(idx, idx))
+        return hit
+
     def compute(
         self, q: np.ndarray, v: np.ndarray, ref: WbcReference, dt: float = 1e-3
     ) -> WbcCommand:
         """Solve the QP at state ``(q, v)``.
+
+        One Pinocchio pass (``computeAllTerms``: ``M``, ``h``, joint Jacobians and the
+        kinematics with ``a = 0``, whose frame accelerations are the drifts ``J̇ v``), then the
+        QP of this contact set is filled into buffers built once per contact set and solved
+        by its proxsuite object (warm-started from its previous result).
 
         Args:
             q: (nq,) configuration [m, rad]. v: (nv,) velocity [m/s, rad/s].
@@ -346,65 +375,60 @@ class WholeBodyController:
         """
         model, data, nv, p = self.model, self.data, self.nv, self.params
         w = p.weights
-        pin.computeAllTerms(model, data, q, v)  # M (upper), nle, joint Jacobians, FK
+        # M (upper triangle), nle, joint Jacobians, placements, and the joint accelerations
+        # with a = 0 (so the classical frame accelerations below are the drifts J̇v).
+        pin.computeAllTerms(model, data, q, v)
         M = data.M.copy()
-        M[self._tril] = M.T[self._tril]
+        Mf = M.reshape(-1)
+        Mf[self._tril_flat] = Mf[self._triu_flat]
         h = data.nle.copy()
-        pin.updateFramePlacements(model, data)
-        # Drift terms J̇v: classical accelerations with a = 0.
-        pin.forwardKinematics(model, data, q, v, self._zeros_nv)
 
-        def point_rows(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-            fid = self.frame_id(name)
+        contacts = ref.contacts
+        key = tuple((c.name, c.tangential) for c in contacts)
+        lay = self._layout(key, contacts)
+        n, nf = lay.n, lay.nf
+        # --- contact rows -------------------------------------------------------------------
+        Jc, drift_c, rhs_c = lay.Jc, lay.drift, lay.rhs
+        neg_kd, kp_c = -p.contact_kd, p.contact_kp
+        r = 0
+        for k, c in enumerate(contacts):
+            fid = lay.fids[k]
+            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            dr = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+            vel6 = J6 @ v
+            anchored = kp_c > 0 and c.anchor is not None
+            pos = data.oMf[fid].translation if anchored else None
+            if c.tangential:
+                Jx = J6[0] - lay.radii[k] * J6[4]  # body point at the sphere bottom: rolling
+                Jc[r] = Jx
+                drift_c[r] = dr[0]
+                rhs_c[r] = neg_kd * (Jx @ v)
+                if anchored and c.anchor[0] == c.anchor[0]:
+                    rhs_c[r] -= kp_c * (pos[0] - c.anchor[0])
+                r += 1
+            Jc[r] = J6[2]
+            drift_c[r] = dr[2]
+            rhs_c[r] = neg_kd * vel6[2]
+            if anchored and c.anchor[1] == c.anchor[1]:
+                rhs_c[r] -= kp_c * (pos[2] - c.anchor[1])
+            r += 1
+        # --- cost (the terms are added to each entry in a fixed order) ----------------------
+        H, g = lay.H, lay.g
+        H[:n, :n] = 0.0
+        g[:n] = 0.0
+        Haa = H[:nv, :nv]
+        Hf = lay.H_flat
+        # torso: a[0:3]
+        wt = w.torso
+        Hf[lay.diag_flat[:3]] = wt
+        torso_acc = np.asarray(ref.torso_acc, dtype=float)
+        g[:3] -= wt * torso_acc[:3]
+        for t in ref.point_tasks:
+            fid = self.frame_id(t.frame)
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
             dr = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
             pos = data.oMf[fid].translation
-            return J6, dr, pos, J6 @ v
-
-        contacts = ref.contacts
-        # Force variables: (f_x, f_z) for a tangential point, f_z only otherwise.
-        dims = [2 if c.tangential else 1 for c in contacts]
-        nf = int(sum(dims))
-        n = nv + nf
-        # --- contact rows -------------------------------------------------------------------
-        Jc = np.zeros((nf, nv))
-        drift_c = np.zeros(nf)
-        rhs_c = np.zeros(nf)
-        iz_of = []  # index (in the force block) of each point's f_z
-        ix_of = []  # index of its f_x, or -1
-        r = 0
-        for c in contacts:
-            J6, dr, pos, vel6 = point_rows(c.name)
-            if c.tangential:
-                R = self._radius.get(c.name, 0.0)
-                Jx = J6[0] - R * J6[4]  # body point at the sphere bottom: rolling contact
-                Jc[r] = Jx
-                drift_c[r] = dr[0]
-                rhs_c[r] = -p.contact_kd * (Jx @ v)
-                if p.contact_kp > 0 and c.anchor is not None and c.anchor[0] == c.anchor[0]:
-                    rhs_c[r] -= p.contact_kp * (pos[0] - c.anchor[0])
-                ix_of.append(r)
-                r += 1
-            else:
-                ix_of.append(-1)
-            Jc[r] = J6[2]
-            drift_c[r] = dr[2]
-            rhs_c[r] = -p.contact_kd * vel6[2]
-            if p.contact_kp > 0 and c.anchor is not None and c.anchor[1] == c.anchor[1]:
-                rhs_c[r] -= p.contact_kp * (pos[2] - c.anchor[1])
-            iz_of.append(r)
-            r += 1
-        # --- cost ---------------------------------------------------------------------------
-        H = np.zeros((n, n))
-        g = np.zeros(n)
-        Haa = H[:nv, :nv]
-        # torso: a[0:3]
-        wt = w.torso
-        for i in range(3):
-            Haa[i, i] += wt
-            g[i] -= wt * ref.torso_acc[i]
-        for t in ref.point_tasks:
-            J6, dr, pos, vel6 = point_rows(t.frame)
+            vel6 = J6 @ v
             J2 = J6[[0, 2]]
             d2 = dr[[0, 2]]
             acc = (
@@ -416,17 +440,15 @@ class WholeBodyController:
             Haa += ww * (J2.T @ J2)
             g[:nv] -= ww * (J2.T @ (acc - d2))
         for t in ref.angle_tasks:
-            idx = (2,) + tuple(t.joints)
-            ang = float(np.sum(q[list(idx)]))
-            rate = float(np.sum(v[list(idx)]))
+            idx, block = self._joint_index((2,) + tuple(t.joints))
+            ang = float(np.sum(q[idx]))
+            rate = float(np.sum(v[idx]))
             acc = t.acc + t.kp * (t.pos - ang) + t.kd * (t.vel - rate)
             ww = w.foot * t.weight
-            sel = np.zeros(nv)
-            sel[list(idx)] = 1.0
-            Haa += ww * np.outer(sel, sel)
-            g[:nv] -= ww * sel * acc
+            Haa[block] += ww
+            g[idx] -= ww * acc
         for t in ref.joint_tasks:
-            idx = list(t.joints)
+            idx, _ = self._joint_index(tuple(t.joints))
             acc = (
                 np.asarray(t.acc)
                 + t.kp * (np.asarray(t.pos) - q[idx])
@@ -435,28 +457,27 @@ class WholeBodyController:
             ww = w.foot * t.weight
             Haa[idx, idx] += ww
             g[idx] -= ww * acc
-        if ref.posture is not None:
-            post = ref.posture
-            acc = ref.posture_kp * (post - q) - ref.posture_kd * v
-            Haa += w.posture * self._post_diag
-            g[:nv] -= w.posture * self._post_mask * acc
-        Haa += w.accel * self._eye_nv
-        # torque regulariser: tau = T x + t0 on the actuated rows
         act = self._act
-        T = np.zeros((len(act), n))
+        if ref.posture is not None:
+            post = np.asarray(ref.posture)
+            acc = ref.posture_kp * (post[act] - q[act]) - ref.posture_kd * v[act]
+            Hf[lay.diag_flat_act] += w.posture
+            g[act] -= w.posture * acc
+        Hf[lay.diag_flat[:nv]] += w.accel
+        # torque regulariser: tau = T x + t0 on the actuated rows
+        T = lay.T
         T[:, :nv] = M[act]
         T[:, nv:] = -Jc[:, act].T
         t0 = h[act]
-        H += w.torque * (T.T @ T)
-        g += w.torque * (T.T @ t0)
+        H[:n, :n] += w.torque * (T.T @ T)
+        g[:n] += w.torque * (T.T @ t0)
         if nf:
-            idx_f = np.arange(nv, n)
-            H[idx_f, idx_f] += w.force
+            Hf[lay.diag_flat[nv:n]] += w.force
             if w.force_tracking > 0:
                 for k, c in enumerate(contacts):
                     if c.f_meas is None:
                         continue
-                    for j, comp in ((ix_of[k], 0), (iz_of[k], 1)):
+                    for j, comp in ((lay.ix_of[k], 0), (lay.iz_of[k], 1)):
                         if j >= 0:
                             H[nv + j, nv + j] += w.force_tracking
                             g[nv + j] -= w.force_tracking * float(c.f_meas[comp])
@@ -464,42 +485,39 @@ class WholeBodyController:
             tot = wa + wb
             if tot <= 0:
                 continue
-            row = np.zeros(n)
+            cols, vals = [], []
             for k, c in enumerate(contacts):
                 if c.name.startswith(side_a + "_"):
-                    row[nv + iz_of[k]] = wb / tot
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(wb / tot)
                 elif c.name.startswith(side_b + "_"):
-                    row[nv + iz_of[k]] = -wa / tot
-            H += w.share * np.outer(row, row)
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(-wa / tot)
+            if cols:
+                vals_a = np.array(vals)
+                H[np.ix_(cols, cols)] += w.share * np.outer(vals_a, vals_a)
         # --- equalities ---------------------------------------------------------------------
         # Floating-base rows of M a + h = Sᵀτ + J_cᵀ f (no torque there); the midfoot either
         # locked (a = 0: the rigid-foot control model) or passive (its spring-damper torque).
-        un = self._unact if not p.lock_midfoot else self._unact[:3]
-        mf = self._mf
-        n_lock = len(mf) if p.lock_midfoot else 0
-        n_eq = len(un) + n_lock + nf
-        A = np.zeros((n_eq, n))
-        b = np.zeros(n_eq)
-        A[: len(un), :nv] = M[un]
-        A[: len(un), nv:] = -Jc[:, un].T
-        tau_pass = np.zeros(len(un))
-        if not p.lock_midfoot:
+        un, nun = self._un, lay.n_un
+        A, b = lay.A, lay.b
+        A[:nun, :nv] = M[un]
+        A[:nun, nv:n] = -Jc[:, un].T
+        if p.lock_midfoot:
+            b[:nun] = 0.0 - h[un]
+        else:
+            mf = self._mf
+            tau_pass = np.zeros(nun)
             tau_pass[3:] = -self._mf_k * (q[mf] - self._mf_q0) - self._mf_d * v[mf]
-        b[: len(un)] = tau_pass - h[un]
-        r = len(un)
-        for i in range(n_lock):
-            A[r + i, mf[i]] = 1.0
-        r += n_lock
+            b[:nun] = tau_pass - h[un]
+        r = lay.r_contact
         A[r:, :nv] = Jc
         b[r:] = rhs_c - drift_c
         # --- inequalities -------------------------------------------------------------------
-        sides = sorted({c.name.split("_", 1)[0] for c in contacts})
-        n_in = 2 * len(act) + len(contacts) + 2 * len(sides)
-        C = np.zeros((n_in, n))
-        lo = np.empty(n_in)
-        hi = np.empty(n_in)
-        C[: len(act)] = T
-        tlo, thi = -self._tau_max, self._tau_max.copy()
+        C, lo, hi = lay.C, lay.lo, lay.hi
+        na = len(act)
+        C[:na, :n] = T
+        tlo, thi = self._neg_tau_max, self._tau_max
         if p.torque_rate_limit is not None and self._tau_prev is not None:
             d = p.torque_rate_limit * dt
             tlo = np.maximum(tlo, self._tau_prev - d)
@@ -508,23 +526,12 @@ class WholeBodyController:
             tlo[bad] = thi[bad] = np.clip(
                 self._tau_prev[bad], -self._tau_max[bad], self._tau_max[bad]
             )
-        lo[: len(act)] = tlo - t0
-        hi[: len(act)] = thi - t0
-        mu = p.friction
-        r = len(act)
-        for k, c in enumerate(contacts):  # 0 <= f_z <= f_z,max
-            C[r, nv + iz_of[k]] = 1.0
-            lo[r], hi[r] = 0.0, max(float(c.fz_max), 0.0)
+        lo[:na] = tlo - t0
+        hi[:na] = thi - t0
+        r = na
+        for c in contacts:  # 0 <= f_z <= f_z,max (the rows' C entries are fixed)
+            hi[r] = max(float(c.fz_max), 0.0)
             r += 1
-        for side in sides:  # friction cone on each foot's net force: |Σ f_x| <= μ Σ f_z
-            for sign in (1.0, -1.0):
-                for k, c in enumerate(contacts):
-                    if c.name.startswith(side + "_"):
-                        C[r, nv + iz_of[k]] = mu
-                        if ix_of[k] >= 0:
-                            C[r, nv + ix_of[k]] = -sign
-                lo[r], hi[r] = 0.0, _BIG
-                r += 1
         # joint position limits as acceleration bounds on the actuated joints
         qa, va = q[act], v[act]
         a_lo = p.limit_kp * (self._q_lo - qa) - p.limit_kd * va
@@ -534,24 +541,15 @@ class WholeBodyController:
             mid = 0.5 * (a_lo + a_hi)
             a_lo[bad] = mid[bad]
             a_hi[bad] = mid[bad]
-        C[r : r + len(act), act] = np.eye(len(act))
-        lo[r : r + len(act)] = a_lo
-        hi[r : r + len(act)] = a_hi
-        r_lim = r
-        r += len(act)
-        lo = np.maximum(lo, -_BIG)
-        hi = np.minimum(hi, _BIG)
-        # One slack per limit row (a_j + s_j within the bounds, w_limit s_j² in the cost), so
-        # a limit never makes the QP infeasible against the contacts.
-        ns = len(act)
-        H = np.block([[H, np.zeros((n, ns))], [np.zeros((ns, n)), w.limit * np.eye(ns)]])
-        g = np.r_[g, np.zeros(ns)]
-        A = np.hstack([A, np.zeros((A.shape[0], ns))])
-        C = np.hstack([C, np.zeros((C.shape[0], ns))])
-        C[r_lim : r_lim + ns, n:] = np.eye(ns)
+        r_lim = lay.r_lim
+        lo[r_lim:] = a_lo
+        hi[r_lim:] = a_hi
+        np.maximum(lo, -_BIG, out=lo)
+        np.minimum(hi, _BIG, out=hi)
+        # (one slack per limit row, a_j + s_j within the bounds, w_limit s_j² in the cost,
+        # so a limit never makes the QP infeasible against the contacts: fixed entries)
         # --- solve --------------------------------------------------------------------------
-        key = tuple((c.name, c.tangential) for c in contacts)
-        n_lim = len(act)
+        n_in, n_lim = lay.n_in, na
         x, status, iters = self._solve(key, H, g, A, b, C, lo, hi)
         relaxed = False
         if x is None:  # drop the joint-limit rows, once
@@ -563,29 +561,37 @@ class WholeBodyController:
         if x is None:
             # The torque limits can be infeasible against the contacts: solve without the
             # torque rows too, then clip the torques to the limits (status "..._RELAXED").
-            keep = slice(len(act), n_in - n_lim)
+            keep = slice(na, n_in - n_lim)
             x, status, iters = self._solve(
                 key + ("relaxed",), H, g, A, b, C[keep], lo[keep], hi[keep]
             )
-        if x is not None:
-            x = x[:n]
         if x is None:
             raise NoSolutionFound(
                 "whole-body QP failed",
-                problem=dict(H=H, g=g, A=A, b=b, C=C, l=lo, u=hi),
+                problem=dict(
+                    H=H.copy(),
+                    g=g.copy(),
+                    A=A.copy(),
+                    b=b.copy(),
+                    C=C.copy(),
+                    l=lo.copy(),
+                    u=hi.copy(),
+                ),
                 status=str(status),
             )
+        x = x[:n]
         a = x[:nv]
         tau = np.zeros(nv)
         tau[act] = T @ x + t0
         if relaxed:
             tau[act] = np.clip(tau[act], -self._tau_max, self._tau_max)
         self._tau_prev = tau[act].copy()
-        forces = {
-            c.name: np.array([x[nv + ix_of[k]] if ix_of[k] >= 0 else 0.0, x[nv + iz_of[k]]])
-            for k, c in enumerate(contacts)
-        }
-        name = str(status).split(".")[-1] + ("_RELAXED" if relaxed else "")
+        forces = {}
+        for k, c in enumerate(contacts):
+            ix = lay.ix_of[k]
+            forces[c.name] = np.array([x[nv + ix] if ix >= 0 else 0.0, x[nv + lay.iz_of[k]]])
+        name = _status_name(status) + ("_RELAXED" if relaxed else "")
+        da = a[:3] - torso_acc
         return WbcCommand(
             tau,
             a.copy(),
@@ -593,17 +599,13 @@ class WholeBodyController:
             forces,
             name,
             iters,
-            float(np.linalg.norm(a[:3] - ref.torso_acc)),
+            math.sqrt(da.dot(da)),
         )
 
     def _solve(self, key, H, g, A, b, C, lo, hi):
         """Solve one QP (warm-started per contact set); ``(x | None, status, iterations)``."""
-        from .._proxsuite import proxqp as _proxqp
-
-        proxqp = _proxqp()
-
-        n, n_eq, n_in = H.shape[0], A.shape[0], C.shape[0]
-        qp = self._qp(key, n, n_eq, n_in)
+        proxqp = self._proxqp_module()
+        qp = self._qp(key, H.shape[0], A.shape[0], C.shape[0])
         if key not in self._qp_ready:
             qp.init(H, g, A, b, C, lo, hi)
             self._qp_ready.add(key)
@@ -611,15 +613,102 @@ class WholeBodyController:
             qp.update(H=H, g=g, A=A, b=b, C=C, l=lo, u=hi)
         qp.solve()
         res = qp.results
-        status = res.info.status
-        x = np.asarray(res.x, dtype=float)
+        info = res.info
+        status = info.status
+        x = np.array(res.x, dtype=float)
         ok = status == proxqp.QPSolverOutput.PROXQP_SOLVED or (
-            status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED and res.info.pri_res < 1e-4
+            status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED and info.pri_res < 1e-4
         )
-        if not ok or not np.all(np.isfinite(x)):
+        if not ok or not math.isfinite(x.sum()):
             self._qp_ready.discard(key)
-            return None, status, int(res.info.iter)
-        return x.copy(), status, int(res.info.iter)
+            return None, status, int(info.iter)
+        return x, status, int(info.iter)
+
+
+_STATUS_NAMES: dict = {}
+
+
+def _status_name(status) -> str:
+    """``"PROXQP_SOLVED"`` etc. of a proxsuite status (cached: ``str`` of it is slow)."""
+    name = _STATUS_NAMES.get(status)
+    if name is None:
+        name = _STATUS_NAMES[status] = str(status).split(".")[-1]
+    return name
+
+
+class _QpLayout:
+    """Index structure and buffers of the whole-body QP for one contact set.
+
+    Built once per contact set (the tuple of ``(name, tangential)``); every tick only the
+    entries that depend on the state are written. Variables ``x = (a (nv), f (nf), s (n_a))``
+    (``s``: the joint-limit slacks).
+    """
+
+    def __init__(self, ctrl: WholeBodyController, contacts: tuple[ContactPoint, ...]):
+        nv, p, w = ctrl.nv, ctrl.params, ctrl.params.weights
+        act = ctrl._act
+        na = len(act)
+        self.fids = [ctrl.frame_id(c.name) for c in contacts]
+        self.radii = [ctrl._radius.get(c.name, 0.0) for c in contacts]
+        # Force variables: (f_x, f_z) for a tangential point, f_z only otherwise.
+        self.ix_of: list[int] = []  # index (in the force block) of each point's f_x, or -1
+        self.iz_of: list[int] = []  # index of its f_z
+        r = 0
+        for c in contacts:
+            if c.tangential:
+                self.ix_of.append(r)
+                r += 1
+            else:
+                self.ix_of.append(-1)
+            self.iz_of.append(r)
+            r += 1
+        self.nf = nf = r
+        self.n = n = nv + nf
+        self.N = N = n + na
+        self.Jc = np.zeros((nf, nv))
+        self.drift = np.zeros(nf)
+        self.rhs = np.zeros(nf)
+        self.T = np.zeros((na, n))
+        # cost: the slack block w_limit·I is fixed
+        self.H = np.zeros((N, N))
+        self.H_flat = self.H.reshape(-1)
+        self.diag_flat = np.arange(N) * (N + 1)
+        self.diag_flat_act = self.diag_flat[act]
+        self.H[n:, n:] = w.limit * np.eye(na)
+        self.g = np.zeros(N)
+        # equalities: unactuated dynamics rows, locked midfeet (a = 0), contact rows
+        self.n_un = len(ctrl._un)
+        mf = ctrl._mf
+        n_lock = len(mf) if p.lock_midfoot else 0
+        n_eq = self.n_un + n_lock + nf
+        self.A = np.zeros((n_eq, N))
+        self.b = np.zeros(n_eq)
+        for i in range(n_lock):
+            self.A[self.n_un + i, mf[i]] = 1.0
+        self.r_contact = self.n_un + n_lock
+        # inequalities: torques, 0 <= f_z <= f_z,max, friction cones, joint-limit rows
+        sides = sorted({c.name.split("_", 1)[0] for c in contacts})
+        self.n_in = n_in = 2 * na + len(contacts) + 2 * len(sides)
+        C = self.C = np.zeros((n_in, N))
+        self.lo = np.zeros(n_in)
+        self.hi = np.zeros(n_in)
+        r = na
+        for k in range(len(contacts)):
+            C[r, nv + self.iz_of[k]] = 1.0
+            r += 1
+        mu = p.friction
+        for side in sides:  # friction cone on each foot's net force: |Σ f_x| <= μ Σ f_z
+            for sign in (1.0, -1.0):
+                for k, c in enumerate(contacts):
+                    if c.name.startswith(side + "_"):
+                        C[r, nv + self.iz_of[k]] = mu
+                        if self.ix_of[k] >= 0:
+                            C[r, nv + self.ix_of[k]] = -sign
+                self.lo[r], self.hi[r] = 0.0, _BIG
+                r += 1
+        self.r_lim = r
+        C[r : r + na, act] = np.eye(na)
+        C[r : r + na, n:] = np.eye(na)
 
 
 def check_reference(ref: WbcReference) -> WbcReference:
