@@ -302,6 +302,7 @@ class TorqueSharingQP:
         self._bounds_list: list[tuple[int, float, float]] = []
         self._share_list: list[tuple[int, int, float, float]] = []
         self._share_prev = [None] * len(self.pairs)
+        self._w_last: list | None = None  # weights (list form) of the current share rows
         self._min_normal_force = 0.0
         self._K = np.zeros((n + self.n_eq, n + self.n_eq))
         self._rhs = np.zeros(n + self.n_eq)
@@ -512,7 +513,9 @@ class TorqueSharingQP:
             if x is None:
                 return None
             x = x[:n]
-        res = (Ah @ x - bh).tolist()
+        r = Ah @ x
+        r -= bh
+        res = r.tolist()
         scale = 1.0 + max(map(abs, b.tolist()), default=0.0)
         err = max(map(abs, res), default=0.0)
         if not math.isfinite(err) or err > self.feasibility_tol * scale:
@@ -543,17 +546,14 @@ class TorqueSharingQP:
             f = (S @ x).tolist()
             fmin = self._min_normal_force
             fy = f[1::2]
-            for y in fy:
-                v.append(fmin - y)
-                scale.append(1.0 + abs(y))
+            scale = [1.0 + abs(y) for y in fy]
+            v = [fmin - y for y in fy]
             if self.friction:
                 fx = f[0::2]
-                mu = self._mu_list
-                for c in range(nc):
-                    v.append(fx[c] - mu[c] * fy[c])
-                for c in range(nc):
-                    v.append(-fx[c] - mu[c] * fy[c])
-                scale += scale[:nc] * 2
+                mf = [mu * y for mu, y in zip(self._mu_list, fy, strict=True)]
+                v += [a - c for a, c in zip(fx, mf, strict=True)]
+                v += [-a - c for a, c in zip(fx, mf, strict=True)]
+                scale *= 3
         if self.bounded:
             if xl is None:
                 xl = x.tolist()
@@ -564,11 +564,13 @@ class TorqueSharingQP:
         if not v:
             return -math.inf, (), ""
         vmax = max(v)
-        labels = self.in_labels
-        active = tuple(labels[r] for r in range(len(v)) if v[r] > -_ACTIVE_TOL * scale[r])
+        tol = -_ACTIVE_TOL
+        active = tuple(
+            [lab for lab, vr, sr in zip(self.in_labels, v, scale, strict=True) if vr > tol * sr]
+        )
         if vmax <= 0.0:
             return vmax, active, ""
-        return vmax, active, f"{labels[v.index(vmax)]} (by {vmax:.3g})"
+        return vmax, active, f"{self.in_labels[v.index(vmax)]} (by {vmax:.3g})"
 
     def _make_result(
         self, x, status, solver, iters, eq_res, active, viol, H, g, xl=None
@@ -579,7 +581,7 @@ class TorqueSharingQP:
         for i, j, ci, cj in self._share_list:
             share_res = max(share_res, abs(ci * xl[i] + cj * xl[j]))
         if H is None or (H is self._H0 and not g.any()):
-            objective = 0.5 * sum(w * xk * xk for w, xk in zip(self._W_list, xl, strict=True))
+            objective = 0.5 * sum([w * xk * xk for w, xk in zip(self._W_list, xl, strict=True)])
         else:
             objective = 0.5 * float(x @ (H @ x)) + float(g @ x)
         return TorqueSharingResult(
@@ -675,6 +677,13 @@ class TorqueSharingQP:
         """Rows of eqn 31's linear form, normalised by ``max(w_i, w_j)`` [dimensionless]."""
         if sharing_weights is None:
             raise ConfigurationError(["sharing_weights"], "required for sharing='proportional'")
+        if (
+            type(sharing_weights) is list
+            and sharing_weights
+            and type(sharing_weights[0]) is list
+            and sharing_weights == self._w_last
+        ):
+            return  # the weights of the last tick (validated then; NaN never compares equal)
         w = np.asarray(sharing_weights, dtype=float)
         if w.shape != (len(self.pairs), 2):
             raise ParameterError(
@@ -702,6 +711,7 @@ class TorqueSharingQP:
             share.append((i, j, ci, cj))
         self._share_list = share
         self._share_prev = share
+        self._w_last = w.tolist()
 
     def _fill_contact_rows(self, S: np.ndarray) -> None:
         """Normalised contact rows: unilateral, friction-, friction+ (block order)."""
