@@ -13,6 +13,7 @@ import pytest
 
 from slipctl.commands.stand import standing_controller
 from slipctl.multibody import ContactParameters, Simulator, _ckernel, load_human
+from slipctl.multibody.simulator import FallCriteria
 
 REL = 1e-12
 
@@ -75,15 +76,18 @@ def test_kernel_equals_python_on_random_states(monkeypatch, human, friction_mode
 
 @needs_cc
 def test_kernel_run_equals_python_run(monkeypatch, human):
-    """Passive (fall detection in the kernel) and PD-controlled runs with a push."""
+    """Passive collapses (torso-height fall in the kernel; hips below the ground), and a
+    PD-controlled run with a push."""
     q_ref = human.standing_configuration(height_above_ground=-0.0035, com_over=0.25)
     q0 = human.standing_configuration(height_above_ground=0.02, com_over=0.25)
 
     def push(t):
         return (30.0 if 0.05 <= t < 0.1 else 0.0, 0.0, 2.0)
 
+    low = FallCriteria(min_torso_height=0.0, max_pitch=10.0)  # only the hip/knee check left
     cases = [
         (dict(), dict(q0=q_ref, duration=0.8, log_every=7)),  # collapses: fall at ≈ 0.67 s
+        (dict(fall=low), dict(q0=q_ref, duration=1.0, log_every=50, body_check_every=7)),
         (dict(external_wrench=push),
          dict(q0=q0, duration=0.15, controller=standing_controller(human, q_ref), log_every=3)),
     ]
@@ -95,6 +99,8 @@ def test_kernel_run_equals_python_run(monkeypatch, human):
         for ch in ("q", "v", "tau", "grf_left", "cop_right", "normal_force_left", "energy"):
             assert _close(r1.log[ch], r2.log[ch]), ch
         assert _close(r1.last_q, r2.last_q) and _close(r1.last_v, r2.last_v)
+        if "fall" in kw:
+            assert "below the ground" in r1.fall_reason
     assert r1.fell is False
 
 

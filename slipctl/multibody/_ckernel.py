@@ -22,9 +22,14 @@ Table layouts (built by the simulator, read here):
   min torso height, max pitch; then one rotation sign per revolute tree entry; then per sphere
   R, sign, r_x, r_z.
 * ``itab``: nv, njoints, n, n_rot, n_vel, n_groups, n_mf, i_z, i_pitch, offset of the
-  midfoot indices; then n_rot × (joint,
+  midfoot indices, offset of the joint types; then n_rot × (joint,
   parent, v index); n_vel × (joint, parent, v index); n × (joint, column); per group
-  (n_members, members..., n_cols, cols...); n_mf midfoot v indices.
+  (n_members, members..., n_cols, cols...); n_mf midfoot v indices; n_body, then n_body ×
+  (column, rotation sign ±1) of the joints whose origins must stay above the ground; nv ×
+  (type: 0 prismatic x, 1 prismatic z, 2 revolute y; rotation sign ±1).
+* ``ctx[8]``: 0 (read ``J`` = data.J, after ``pin.computeJointJacobians``) or the address of
+  nv uint64 addresses, the world translation of each v index's joint in data.oMi (the
+  kernel forms the Jacobian rows itself after ``pin.forwardKinematics``, 0.6 µs cheaper).
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ _SOURCE = r"""
 #include <stdint.h>
 
 #define MAXJ 64
-#define NHEAD 10
+#define NHEAD 11
 
 /* out = contact torques (if any sphere penetrates) + tau, minus the midfoot spring-damper
    (the operation order of Simulator._finish_accel). */
@@ -75,12 +80,14 @@ void slip_finish(const uint64_t *ctx)
 }
 
 /* Contact generalised forces into tcb (tcb[nv] = 1 if any sphere penetrates), the per-sphere
-   buffers into sph, then slip_finish. Returns the any-contact flag. */
+   buffers into sph, then slip_finish. Returns bit 0: any sphere penetrates, bit 1: a listed
+   (hip/knee) joint origin is below z = 0. */
 int slip_eval(const uint64_t *ctx)
 {
     const double *J = (const double *)(uintptr_t)ctx[0];
     const double *x = (const double *)(uintptr_t)ctx[1];
     double *sph = (double *)(uintptr_t)ctx[3];
+    const uint64_t *org = (const uint64_t *)(uintptr_t)ctx[8];
     const double *dt = (const double *)(uintptr_t)ctx[4];
     const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
     double *tcb = (double *)(uintptr_t)ctx[7];
@@ -98,8 +105,32 @@ int slip_eval(const uint64_t *ctx)
     double *depth = sph, *vol = sph + n, *fxl = sph + 2 * n, *fzl = sph + 3 * n;
     double *pxl = sph + 4 * n, *pzl = sph + 5 * n, *slipl = sph + 6 * n, *ze = sph + 7 * n;
     const double *zc = sph + 8 * n;
-    double phi[MAXJ], bx[MAXJ], bz[MAXJ], bw[MAXJ], wr[3 * MAXJ];
-    int any = 0, i, r, k;
+    double phi[MAXJ], bx[MAXJ], bz[MAXJ], bw[MAXJ], wr[3 * MAXJ], jl[3 * MAXJ];
+    int any = 0, i, r, k, JS = 6, JO2 = 2, JO4 = 4;
+    if (org) {
+        /* the rows v_x, v_z, w_y of the world joint Jacobian from the joint placements
+           (data.oMi after pin.forwardKinematics): prismatic x (1, 0, 0), prismatic z
+           (0, 1, 0) on an unrotated parent, revolute about +-y through a: (-s a_z, s a_x, s) */
+        const int32_t *jt = it + it[10];
+        for (k = 0; k < nv; k++) {
+            const int typ = jt[2 * k];
+            const double s = (double)jt[2 * k + 1];
+            if (typ == 0) {
+                jl[3 * k] = 1.0; jl[3 * k + 1] = 0.0; jl[3 * k + 2] = 0.0;
+            } else if (typ == 1) {
+                jl[3 * k] = 0.0; jl[3 * k + 1] = 1.0; jl[3 * k + 2] = 0.0;
+            } else {
+                const double *a = (const double *)(uintptr_t)org[k];
+                jl[3 * k] = 0.0 - a[2] * s;
+                jl[3 * k + 1] = a[0] * s;
+                jl[3 * k + 2] = s;
+            }
+        }
+        J = jl;
+        JS = 3;
+        JO2 = 1;
+        JO4 = 2;
+    }
     for (i = 0; i < MAXJ; i++) phi[i] = bx[i] = bz[i] = bw[i] = 0.0;
     /* absolute pitch of every joint frame: phi_j = phi_parent + s_j q_j */
     for (r = 0; r < nrot; r++)
@@ -110,8 +141,8 @@ int slip_eval(const uint64_t *ctx)
         const double rz = geo[4 * i + 3];
         const int jid = gint[2 * i], col = gint[2 * i + 1];
         const double c = cos(phi[jid]), sn = sin(phi[jid]);
-        const double px = J[2 + 6 * col] * s + c * rx + sn * rz;
-        const double pz = -J[6 * col] * s - sn * rx + c * rz;
+        const double px = J[JO2 + JS * col] * s + c * rx + sn * rz;
+        const double pz = -J[JS * col] * s - sn * rx + c * rz;
         const double d = 0.0 - pz + R;
         depth[i] = d;
         pxl[i] = px;
@@ -126,9 +157,9 @@ int slip_eval(const uint64_t *ctx)
         for (r = 0; r < nvel; r++) {
             const int jid = tvel[3 * r], par = tvel[3 * r + 1], kk = tvel[3 * r + 2];
             const double vk = v[kk];
-            bx[jid] = bx[par] + J[6 * kk] * vk;
-            bz[jid] = bz[par] + J[2 + 6 * kk] * vk;
-            bw[jid] = bw[par] + J[4 + 6 * kk] * vk;
+            bx[jid] = bx[par] + J[JS * kk] * vk;
+            bz[jid] = bz[par] + J[JO2 + JS * kk] * vk;
+            bw[jid] = bw[par] + J[JO4 + JS * kk] * vk;
         }
         for (i = 0; i < n; i++) {
             const double R = geo[4 * i], d = depth[i];
@@ -179,13 +210,21 @@ int slip_eval(const uint64_t *ctx)
             }
             for (j = 0; j < nc; j++) {
                 const int kk = grp[j];
-                tcb[kk] = J[6 * kk] * fx + J[2 + 6 * kk] * fz + J[4 + 6 * kk] * my;
+                tcb[kk] = J[JS * kk] * fx + J[JO2 + JS * kk] * fz + J[JO4 + JS * kk] * my;
             }
             grp += nc;
         }
     }
     slip_finish(ctx);
-    return any;
+    /* body check: a listed joint origin below the flat ground (z = -s J0 of its column) */
+    {
+        const int32_t *bt = it + it[9] + it[6];
+        const int nb = *bt++;
+        int below = 0;
+        for (r = 0; r < nb; r++)
+            if (-J[JS * bt[2 * r]] * (double)bt[2 * r + 1] < 0.0) below = 1;
+        return any | (below << 1);
+    }
 }
 
 /* Semi-implicit Euler from data.ddq: v += dt a, q += dt v; commit the bristle deflections.
@@ -272,7 +311,7 @@ def load() -> tuple | None:
         lib = _cache_dir() / "slip_kernel.so"
         if not lib.exists() and not _compile(lib):
             return None
-        dll = ctypes.CDLL(str(lib))
+        dll = ctypes.PyDLL(str(lib))  # short calls: keep the GIL (0.15 µs less per call)
     except OSError:
         return None
     fns = []

@@ -258,7 +258,7 @@ class Simulator:
         for members, cols in self._joint_groups:
             groups += [len(members), *members, len(cols), *cols]
         itab = [nv, m.njoints, n, len(self._tree), len(self._tree_v), len(self._joint_groups),
-                len(self._mf), self._iz, self._ip, 0]
+                len(self._mf), self._iz, self._ip, 0, 0]
         for jid, par, k, _ in self._tree:
             itab += [jid, par, k]
         for jid, par, k in self._tree_v:
@@ -268,6 +268,35 @@ class Simulator:
         itab += groups
         itab[9] = len(itab)  # offset of the midfoot indices
         itab += self._mf
+        # hips/knees checked against the flat ground in the kernel (frames at their joints)
+        body = []
+        for fid in self._knee_hip:
+            fr = m.frames[fid]
+            col = m.joints[fr.parentJoint].idx_v
+            if not fr.placement.isIdentity() or self._rot_sign[col] == 0.0:
+                body = None
+                break
+            body += [col, int(self._rot_sign[col])]
+        self._kbody = body is not None
+        body = body or []
+        itab += [len(body) // 2, *body]
+        # joint types for the kernel's own Jacobian rows (from data.oMi, after forwardKinematics)
+        types = []
+        for j in range(1, m.njoints):
+            name, par = m.joints[j].shortname(), int(m.parents[j])
+            if name == "JointModelRY":
+                types.append((m.joints[j].idx_v, 2, int(self._rot_sign[m.joints[j].idx_v])))
+            elif name in ("JointModelPX", "JointModelPZ") and (
+                par == 0 or m.joints[par].shortname() in ("JointModelPX", "JointModelPZ")
+            ):
+                types.append((m.joints[j].idx_v, 0 if name == "JointModelPX" else 1, 1))
+            else:
+                types = None
+                break
+        if types is not None and len(types) == nv:
+            itab[10] = len(itab)
+            for _, typ, sgn in sorted(types):
+                itab += [typ, sgn]
         dtab = [self._kv, self._av, self._mu, self._vs2, self._kb, self._cb, self._zmax,
                 self._hb, 1.0 if self._bristle else 0.0, self._kmf, self._cmf, self._rmf,
                 _PI3, self.dt, self.fall.min_torso_height, self.fall.max_pitch]
@@ -281,10 +310,42 @@ class Simulator:
             raise RuntimeError("pin data.ddq is not a view")
         self._ddq = ddq
         bufs = (self._J, self._x, self._out, self._sph, self._dtab, self._itab, ddq, self._tcb)
-        self._ctx = np.array([b.ctypes.data for b in bufs], dtype=np.uint64)
+        self._ctx = np.array([b.ctypes.data for b in bufs] + [0], dtype=np.uint64)
         self._ctx_p = self._ctx.ctypes.data
         self._kern = kern
         self._keval, self._keuler, self._kfinish = kern[0], kern[1], kern[2]
+        self._kin = pin.computeJointJacobians  # what the kernel needs before slip_eval
+        if types is not None and len(types) == nv:
+            self._setup_kernel_origins(types)
+
+    def _setup_kernel_origins(self, types: list[tuple[int, int, int]]) -> None:
+        """Let the kernel form the Jacobian rows from ``data.oMi`` (``pin.forwardKinematics``
+        instead of ``pin.computeJointJacobians``), if that gives data.J's doubles exactly
+        (checked here on seeded random states; otherwise data.J stays)."""
+        m, d = self.model, self.data
+        jid_of_v = {m.joints[j].idx_v: j for j in range(1, m.njoints)}
+        addr = [d.oMi[jid_of_v[k]].translation.ctypes.data for k, _, _ in sorted(types)]
+        for j in jid_of_v.values():  # views into data.oMi (stable storage)
+            if d.oMi[j].translation.flags["OWNDATA"]:  # pragma: no cover - binding changed
+                return
+        self._org = np.array(addr, dtype=np.uint64)
+        rng = np.random.default_rng(0)
+        lo, hi = m.lowerPositionLimit, m.upperPositionLimit
+        for _ in range(3):
+            q = pin.neutral(m) + rng.uniform(-0.5, 0.5, m.nq)
+            q = np.where(np.isfinite(lo) & np.isfinite(hi), np.clip(q, lo, hi), q)
+            pin.computeJointJacobians(m, d, q)
+            pin.forwardKinematics(m, d, q)
+            J = np.asarray(d.J)[::2]
+            mine = np.empty_like(J)
+            for k, typ, sgn in sorted(types):
+                a = d.oMi[jid_of_v[k]].translation
+                mine[:, k] = (1.0, 0.0, 0.0) if typ == 0 else (
+                    (0.0, 1.0, 0.0) if typ == 1 else (0.0 - a[2] * sgn, a[0] * sgn, float(sgn)))
+            if not np.array_equal(mine, J):  # pragma: no cover - other joint conventions
+                return
+        self._ctx[8] = self._org.ctypes.data
+        self._kin = pin.forwardKinematics
 
     # per-sphere views of the last evaluation (lists; tests and the log read them)
     @property
@@ -440,9 +501,10 @@ class Simulator:
         return fx, fz, my
 
     def _accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
-        pin.computeJointJacobians(self.model, self.data, q)
         if self._kern is None:
+            pin.computeJointJacobians(self.model, self.data, q)
             return self._finish_accel(q, v, tau, self._contact_tau_py(q, v), t)
+        self._kin(self.model, self.data, q)
         self._xq[:] = q
         self._xv[:] = v
         self._xt[:] = tau
@@ -800,13 +862,27 @@ class Simulator:
                     -math.inf, math.inf)
                 dtab[14], dtab[15] = lo, hi
                 ctx, keval, keuler, kfinish = self._ctx_p, self._keval, self._keuler, self._kfinish
-                jac, aba, out, wrench = pin.computeJointJacobians, pin.aba, self._out, (
+                jac, aba, out, wrench = self._kin, pin.aba, self._out, (
                     self.external_wrench is not None)
                 dt = self.dt
+                body_in_kernel = stop_on_fall and self._kbody
+                tight = controller is None and not wrench
                 while True:
-                    done = steps >= n_steps
                     jac(m, d, xq)
-                    keval(ctx)
+                    flags = keval(ctx)
+                    if steps and stop_on_fall and steps % body_every == 0 and (
+                        flags & 2 or not body_in_kernel
+                    ):
+                        # hips/knees below the ground (the kernel's flag; checked here, at
+                        # the start of the next step, on the state the step produced)
+                        reason = self._body_below_ground(xq)
+                        if reason:
+                            fell, fall_time = True, t
+                            jac(m, d, xq)
+                            keval(ctx)
+                            self._record(rec, t, xq, xv, tau)
+                            break
+                    done = steps >= n_steps
                     if controller is not None:
                         tau = np.asarray(
                             controller(t, xq.copy(), xv.copy(), self._last_contacts()), dtype=float
@@ -819,27 +895,41 @@ class Simulator:
                             )
                         xt[:] = tau
                         kfinish(ctx)
-                    if steps % log_every == 0 or done:
+                    if done or steps % log_every == 0:
                         self._record(rec, t, xq, xv, tau)
-                    if done:
-                        break
+                        if done:
+                            break
                     if wrench:
                         self._add_wrench(out, t)
                     aba(m, d, xq, xv, out)
                     code = keuler(ctx)
                     steps += 1
+                    s0 = steps
+                    if tight and not code and steps % log_every and steps < n_steps and not (
+                        stop_on_fall and steps % body_every == 0
+                    ):
+                        # passive, no push: plain steps up to the next one that logs, checks
+                        # the body or ends (the same calls as above, nothing else to do)
+                        nxt = min(n_steps, (steps // log_every + 1) * log_every)
+                        if stop_on_fall:
+                            nxt = min(nxt, (steps // body_every + 1) * body_every)
+                        while steps < nxt:
+                            jac(m, d, xq)
+                            keval(ctx)
+                            aba(m, d, xq, xv, out)
+                            code = keuler(ctx)
+                            steps += 1
+                            if code:
+                                break
                     t = t0 + steps * dt
                     if bar is not None:
-                        bar.update(1)
+                        bar.update(1 + steps - s0)
                     if code:
+                        fell, fall_time = True, t
                         if code == 1:
-                            fell, fall_time, reason = True, t, "non-finite state"
+                            reason = "non-finite state"
                             break
                         reason = self._fall_reason(xq)
-                    elif stop_on_fall and steps % body_every == 0:
-                        reason = self._body_below_ground(xq)
-                    if reason:
-                        fell, fall_time = True, t
                         jac(m, d, xq)
                         keval(ctx)
                         self._record(rec, t, xq, xv, tau)
