@@ -305,3 +305,64 @@ def test_repeated_runs_are_bit_identical(human):
         assert np.array_equal(r.log["q"], runs[0].log["q"])
         assert np.array_equal(r.log["grf_left"], runs[0].log["grf_left"])
     assert np.any(runs[0].log["grf_left"][:, 0] != 0.0)  # friction was active
+
+
+def _passive_drop(human, dt, q0, v0, duration):
+    """Total vertical GRF [BW] on a 1 ms grid, mean heel depth [m] every 5 ms, energy change [J]."""
+    sim = Simulator(human, dt=dt)
+    every = 100 if dt == 1e-5 else 1
+    r = sim.run(q0, v0, duration, log_every=every, stop_on_fall=False)
+    assert not r.fell
+    log = r.log
+    grid = np.arange(0.0, duration + 1e-9, 1e-3)
+    grf = np.interp(grid, log.time, log["normal_force_left"] + log["normal_force_right"])
+    grf /= human.weight
+    qs = np.array([np.interp(grid[::5], log.time, log["q"][:, k]) for k in range(human.nv)]).T
+    heel = []
+    for q in qs:
+        c = sim.contacts(q, np.zeros(human.nv))
+        heel.append(np.mean([s.depth for f in c for s in f.spheres if "heel" in s.name]))
+    return grf, np.array(heel), float(log["energy"][-1] - log["energy"][0])
+
+
+def _drops(human):
+    nv = human.nv
+    flat = human.standing_configuration(height_above_ground=0.03, com_over=0.25)
+    heel_first = human.standing_configuration(height_above_ground=0.0, com_over=0.25)
+    for side in ("left", "right"):
+        heel_first[human.leg_v(side).ankle] -= 0.15  # toes up: the heels land first
+    d = human.model.createData()
+    pin.framesForwardKinematics(human.model, d, heel_first)
+    lowest = min(d.oMf[c.frame_id].translation[2] - c.radius for c in human.contact_spheres)
+    heel_first[human.idx_v("base_z")] -= lowest - 0.0005
+    v_heel = np.zeros(nv)
+    v_heel[human.idx_v("base_z")] = -0.5  # Bennett & Ker's 0.5 m/s
+    return {
+        "flat 3 cm": (flat, np.zeros(nv), 0.25),
+        "heel-first 0.5 m/s": (heel_first, v_heel, 0.15),
+    }
+
+
+def test_default_dt_is_accurate_for_passive_drops(human):
+    """The default step against a dt = 1e-5 s reference (passive model, bristle friction,
+    midfoot spring): total vertical GRF within 2 % of the reference peak at every 1 ms sample,
+    mean heel compression within 0.1 mm, mechanical energy change within 1 %. The same
+    criterion fails at 3e-4 s (the 3 cm flat drop's 8-BW forefoot impact rings), which is
+    why the default is not larger (docs/multibody.md, "Default step")."""
+
+    def errors(dt, q0, v0, dur, ref):
+        grf, heel, de = _passive_drop(human, dt, q0, v0, dur)
+        g_ref, h_ref, de_ref = ref
+        return (
+            float(np.abs(grf - g_ref).max() / g_ref.max()),
+            float(np.abs(heel - h_ref).max()),
+            abs(de - de_ref) / abs(de_ref),
+        )
+
+    for name, (q0, v0, dur) in _drops(human).items():
+        ref = _passive_drop(human, 1e-5, q0, v0, dur)
+        assert ref[0].max() > 4.0 and ref[1].max() > 0.007, name  # an impact, pads loaded
+        e_grf, e_heel, e_energy = errors(DEFAULT_DT, q0, v0, dur, ref)
+        assert e_grf < 0.02 and e_heel < 1e-4 and e_energy < 0.01, (name, e_grf, e_heel)
+        if name == "flat 3 cm":
+            assert errors(3e-4, q0, v0, dur, ref)[0] > 0.05

@@ -6,12 +6,14 @@ without floating-point contraction); the tolerance asserted is 1e-12 relative.
 
 from __future__ import annotations
 
+import math
 import shutil
 
 import numpy as np
 import pytest
 
 from slipctl.commands.stand import standing_controller
+from slipctl.errors import ParameterError
 from slipctl.multibody import ContactParameters, Simulator, _ckernel, load_human
 from slipctl.multibody.simulator import FallCriteria
 
@@ -102,6 +104,37 @@ def test_kernel_run_equals_python_run(monkeypatch, human):
         if "fall" in kw:
             assert "below the ground" in r1.fall_reason
     assert r1.fell is False
+
+
+@needs_cc
+def test_kernel_step_sequence_with_push_equals_python(monkeypatch, human):
+    """Consecutive step() calls (the gait runner's use) carry the bristle state alike."""
+
+    def push(t):
+        return (40.0 * math.sin(20.0 * t), 5.0, 3.0)
+
+    fast = Simulator(human, external_wrench=push)
+    ref = _python_sim(monkeypatch, human, external_wrench=push)
+    rng = np.random.default_rng(5)
+    q = human.standing_configuration(height_above_ground=0.005, com_over=0.25)
+    v = np.zeros(human.nv)
+    qa, va, qb, vb = q, v, q.copy(), v.copy()
+    for k in range(400):
+        tau = np.r_[0.0, 0.0, 0.0, rng.normal(scale=5.0, size=human.nv - 3)]
+        qa, va, ca = fast.step(qa, va, tau, k * fast.dt)
+        qb, vb, cb = ref.step(qb, vb, tau, k * ref.dt)
+        assert _close(qa, qb) and _close(va, vb)
+        assert _close(ca.left.force, cb.left.force) and _close(ca.right.cop, cb.right.cop)
+    assert _close(fast.bristle_deflection, ref.bristle_deflection)
+    assert ca.left.in_contact  # landed
+    bad = np.zeros(human.nv)
+    bad[0] = 1.0
+    with pytest.raises(ParameterError, match="tau"):
+        fast.step(qa, va, bad)
+    nan_q = qa.copy()
+    nan_q[4] = math.nan
+    with pytest.raises(ParameterError, match="q"):
+        fast.step(nan_q, va, np.zeros(human.nv))
 
 
 def test_no_compiler_falls_back_to_python(monkeypatch, tmp_path, human):

@@ -227,6 +227,20 @@ int slip_eval(const uint64_t *ctx)
     }
 }
 
+/* slip_eval after an input check: -1 (nothing evaluated) if q, v or tau holds a non-finite
+   value or tau[0..2] (the base) is not zero. */
+int slip_checked_eval(const uint64_t *ctx)
+{
+    const double *x = (const double *)(uintptr_t)ctx[1];
+    const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
+    const int nv = it[0];
+    int k;
+    for (k = 0; k < 3 * nv; k++)
+        if (!isfinite(x[k])) return -1;
+    if (x[2 * nv] != 0.0 || x[2 * nv + 1] != 0.0 || x[2 * nv + 2] != 0.0) return -1;
+    return slip_eval(ctx);
+}
+
 /* Semi-implicit Euler from data.ddq: v += dt a, q += dt v; commit the bristle deflections.
    Returns 0, 1 (non-finite state) or 2 (torso COM below the height or |pitch| beyond the
    limit; flat ground). */
@@ -294,7 +308,8 @@ def _compile(lib: Path) -> bool:
 
 
 def load() -> tuple | None:
-    """``(slip_eval, slip_euler, slip_finish, dll)``: ctypes functions of one ``uint64*``
+    """``(slip_eval, slip_euler, slip_finish, slip_checked_eval, dll)``: ctypes functions of
+    one ``uint64*``
     argument (the simulator's address table), or None.
 
     None when ``SLIPCTL_NO_CKERNEL`` is set to a non-empty value other than ``0``, when no C
@@ -315,10 +330,10 @@ def load() -> tuple | None:
     except OSError:
         return None
     fns = []
-    for name in ("slip_eval", "slip_euler", "slip_finish"):
+    for name in ("slip_eval", "slip_euler", "slip_finish", "slip_checked_eval"):
         f = getattr(dll, name)
         f.argtypes = [ctypes.c_void_p]
         f.restype = ctypes.c_int if name != "slip_finish" else None
         fns.append(f)
-    _cached = (fns[0], fns[1], fns[2], dll)
+    _cached = (*fns, dll)
     return _cached

@@ -203,6 +203,25 @@ class SphereContact(NamedTuple):
     bristle_deflection: float = 0.0
 
 
+class SphereBuffer:
+    """A copy of the simulator's per-sphere rows (an (8, n) array: depth [m], volume [m³],
+    f_x [N], f_z [N], p_x [m], p_z [m], slip [m/s], bristle [m]) with the sphere names,
+    converted to tuples on the first read (shared by both feet)."""
+
+    __slots__ = ("names", "_arr", "_rows")
+
+    def __init__(self, names: tuple[str, ...], arr: np.ndarray) -> None:
+        self.names = names
+        self._arr = arr
+        self._rows: tuple | None = None
+
+    def rows(self) -> tuple:
+        """``(names, depth, volume, fx, fz, px, pz, slip, bristle)``, tuples per sphere."""
+        if self._rows is None:
+            self._rows = (self.names, *map(tuple, self._arr.tolist()))
+        return self._rows
+
+
 class FootContact:
     """Net ground reaction on one foot.
 
@@ -241,9 +260,11 @@ class FootContact:
         self._idx: tuple[int, ...] = ()
 
     @classmethod
-    def _from_snapshot(cls, side: str, snap: tuple, idx: tuple[int, ...]) -> FootContact:
-        """Lazy foot: ``snap = (names, depth, volume, fx, fz, px, pz, slip, bristle)`` tuples,
-        ``idx`` the sphere indices of this side."""
+    def _from_snapshot(
+        cls, side: str, snap: tuple | SphereBuffer, idx: tuple[int, ...]
+    ) -> FootContact:
+        """Lazy foot: ``snap = (names, depth, volume, fx, fz, px, pz, slip, bristle)`` tuples
+        (or a :class:`SphereBuffer` of them), ``idx`` the sphere indices of this side."""
         foot = cls.__new__(cls)
         foot.side = side
         foot._n = foot._force = foot._cop = foot._spheres = foot._raw = None
@@ -251,8 +272,12 @@ class FootContact:
         foot._idx = idx
         return foot
 
+    def _rows(self) -> tuple:
+        snap = self._snap
+        return snap.rows() if type(snap) is SphereBuffer else snap  # type: ignore[return-value]
+
     def _summarise(self) -> None:
-        names, depth, vol, fx, fz, px, pz, slip, zb = self._snap  # type: ignore[misc]
+        names, depth, vol, fx, fz, px, pz, slip, zb = self._rows()
         n_tot = fx_t = mx = mz = 0.0
         for i in self._idx:
             fn = fz[i]
@@ -291,7 +316,7 @@ class FootContact:
     def spheres(self) -> tuple[SphereContact, ...]:
         if self._spheres is None:
             if self._snap is not None:
-                names, depth, vol, fx, fz, px, pz, slip, zb = self._snap
+                names, depth, vol, fx, fz, px, pz, slip, zb = self._rows()
                 raw = tuple(
                     (names[i], depth[i], vol[i], fx[i], fz[i], px[i], pz[i], slip[i], zb[i])
                     for i in self._idx
@@ -359,10 +384,11 @@ def foot_contacts_from_arrays(
 
 
 def foot_contacts_from_snapshot(
-    snap: tuple, left: tuple[int, ...], right: tuple[int, ...]
+    snap: tuple | SphereBuffer, left: tuple[int, ...], right: tuple[int, ...]
 ) -> FootContacts:
     """Lazy :class:`FootContacts` over ``snap = (names, depth, volume, fx, fz, px, pz, slip,
-    bristle)`` (tuples, per sphere; [m], [m³], [N], [m/s]); ``left``/``right`` index them."""
+    bristle)`` (tuples, per sphere; [m], [m³], [N], [m/s]) or a :class:`SphereBuffer`;
+    ``left``/``right`` index the spheres."""
     return FootContacts(
         FootContact._from_snapshot("left", snap, left),
         FootContact._from_snapshot("right", snap, right),

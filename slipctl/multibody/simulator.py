@@ -36,10 +36,17 @@ from .._validate import require_choice, require_int, require_positive, require_r
 from ..errors import ParameterError, RunInterrupted
 from ..log import GaitLog, LogRecorder
 from . import _ckernel
-from .contact import ContactParameters, FootContacts, foot_contacts_from_snapshot
+from .contact import (
+    ContactParameters,
+    FootContacts,
+    SphereBuffer,
+    foot_contacts_from_snapshot,
+)
 from .model import SIDES, HumanModel
 
 INTEGRATORS = ("semi_implicit", "rk4", "adaptive")
+_ND = np.ndarray
+_F64 = np.dtype(np.float64)
 _PI3 = math.pi / 3.0
 _ZERO3 = (0.0, 0.0, 0.0)
 
@@ -231,6 +238,7 @@ class Simulator:
         self._cmf = float(h.midfoot_damping)
         self._rmf = float(h.midfoot_rest_angle)
         self._tau_buf = np.zeros(nv)
+        self._shape = (nv,)
         self._t = 0.0
         self._ix = h.idx_v("base_x")
         self._iz = h.idx_v("base_z")
@@ -313,7 +321,7 @@ class Simulator:
         self._ctx = np.array([b.ctypes.data for b in bufs] + [0], dtype=np.uint64)
         self._ctx_p = self._ctx.ctypes.data
         self._kern = kern
-        self._keval, self._keuler, self._kfinish = kern[0], kern[1], kern[2]
+        self._keval, self._keuler, self._kfinish, self._kcheck = kern[:4]
         self._kin = pin.computeJointJacobians  # what the kernel needs before slip_eval
         if types is not None and len(types) == nv:
             self._setup_kernel_origins(types)
@@ -563,9 +571,8 @@ class Simulator:
         return self._last_contacts()
 
     def _last_contacts(self) -> FootContacts:
-        rows = self._sph[:8].tolist()
         return foot_contacts_from_snapshot(
-            (self._names, *map(tuple, rows)), self._left_idx, self._right_idx
+            SphereBuffer(self._names, self._sph[:8].copy()), self._left_idx, self._right_idx
         )
 
     # ------------------------------------------------------------------ bristle state
@@ -644,6 +651,33 @@ class Simulator:
             ``(q1, v1, contacts)``; ``contacts`` is the contact state at ``(q, v)``, i.e. the
             forces applied at the start of the step.
         """
+        if (
+            self._kern is not None
+            and self.integrator == "semi_implicit"
+            and type(q) is _ND
+            and type(v) is _ND
+            and type(tau) is _ND
+            and q.shape == self._shape
+            and v.shape == self._shape
+            and tau.shape == self._shape
+            and q.dtype is _F64
+            and v.dtype is _F64
+            and tau.dtype is _F64
+        ):
+            # compiled path: the kernel checks finiteness and the zero base torque, evaluates,
+            # and does the Euler update (the arithmetic of _step_raw)
+            np.concatenate((q, v, tau), out=self._x)
+            self._kin(self.model, self.data, q)
+            self._dtab[7] = self._hb = self.dt
+            if self._kcheck(self._ctx_p) < 0:
+                self._check_state(q, v, tau)  # raises the precise error
+            out = self._out
+            if self.external_wrench is not None:
+                self._add_wrench(out, t)
+            pin.aba(self.model, self.data, q, v, out)
+            self._dtab[13] = self.dt
+            self._keuler(self._ctx_p)
+            return self._xq.copy(), self._xv.copy(), self._last_contacts()
         q, v, tau = self._check_state(q, v, tau)
         if self.integrator == "semi_implicit":
             q1, v1 = self._step_raw(q, v, tau, t, self.dt)
