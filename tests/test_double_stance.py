@@ -13,6 +13,7 @@ import pytest
 
 from slipctl.control.double_stance import DoubleStanceController
 from slipctl.control.targets import TorsoGains
+from slipctl.control.torque_sharing import build_torque_sharing
 from slipctl.errors import ParameterError, SlipctlError
 from slipctl.multibody import load_human
 from slipctl.multibody.ik import FootPlacement, state_from_slip
@@ -292,3 +293,81 @@ def test_second_biped_erd_human():
         np.testing.assert_allclose(a[:3], cmd.torso_acc_cmd, atol=1e-8)
         check_net_wrench(erd, q, cmd)
     assert n >= 4
+
+
+@pytest.mark.parametrize("sharing", ["proportional", "min_effort"])
+def test_flat_tick_paths_agree(human, sharing):
+    """The flat-foot tick (one pass of Pinocchio calls, compiled QP kernel when available)
+    equals the tick built from ControlModel.evaluate + build_equalities_flat + the numpy QP:
+    torques and forces to 1e-9 relative, the same status; ``last_terms`` is evaluate's."""
+    from slipctl.control.double_stance import SIDES as sides
+    from slipctl.control.double_stance import _loaded_pads
+    from slipctl.control.stance import contact_of
+
+    rng = np.random.default_rng(50 + (sharing == "min_effort"))
+    fast = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
+    ref_ctrl = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
+    n_ok = 0
+    for res in ds_states(human, rng, 8, flat=True):
+        q, v = res.q, res.v
+        ref = {"pos": q[:2] + rng.normal(0, 0.002, 2), "vel": v[:2], "acc": rng.normal(0, 1, 2)}
+        fl, fr = rng.uniform(100.0, 700.0, 2)
+        contacts = {
+            "left": {"cop": res.pad_points[("left", "heel")], "normal_force": fl},
+            "right": {"cop": res.pad_points[("right", "heel")], "normal_force": fr},
+        }
+        try:
+            cmd = fast.compute(0.0, q, v, ref, contacts)
+        except SlipctlError:
+            continue
+        if cmd.status not in ("ok", "min_effort_fallback"):
+            continue
+        # the reference: the public building blocks, the numpy QP path
+        pads = ref_ctrl.pad_points(q)
+        cops, pinned, flat_sides = {}, {}, []
+        for s in sides:
+            lp = _loaded_pads(contact_of(contacts, s))
+            lp = (True, True) if lp is None or not any(lp) else lp
+            if all(lp):
+                cops[s] = 0.5 * (pads[s][0] + pads[s][1])
+                flat_sides.append(s)
+            else:
+                pinned[s] = 0 if lp[0] else 1
+                cops[s] = pads[s][pinned[s]]
+        terms = ref_ctrl.control_model.evaluate(q, v, cops, flat=tuple(flat_sides))
+        A, b, B, a0 = ref_ctrl.build_equalities_flat(
+            terms, pads, pinned, cmd.torso_acc_cmd, ref_ctrl.passive_torque(q, v)
+        )
+        qp = fast._qps(A.shape[0])[0 if cmd.status == "ok" else 2]
+        slow = build_torque_sharing(
+            fast.n_u,
+            A.shape[0],
+            sharing=qp.sharing,
+            sharing_pairs=qp.pairs or ((0, 1),),
+            n_contacts=4,
+            bounded=qp.bounded,
+            effort_weights=qp._W,
+        )
+        slow.use_kernel = False
+        if qp._warm_set is not None:  # start where the kernel ended (the optimum's set)
+            slow._warm_set = (qp._warm_set[0].copy(), qp._warm_set[1].copy())
+        w = cmd.sharing_weights.tolist()
+        lower, upper = fast._bounds_last[1]
+        u = slow.solve(
+            A,
+            b,
+            sharing_weights=[w] * 3,
+            contact_map=fast._contact_map,
+            mu=fast.friction,
+            lower=lower,
+            upper=upper,
+        ).u
+        scale = max(1.0, float(np.abs(u).max()))
+        assert np.max(np.abs(cmd.qp.u - u)) <= 1e-9 * scale
+        np.testing.assert_allclose(cmd.acc_pred, a0 + B @ u[:14], rtol=0, atol=1e-8)
+        lt = fast.last_terms
+        assert np.array_equal(lt.M, terms.M)
+        for c1, c2 in zip(lt.contacts, terms.contacts, strict=True):
+            np.testing.assert_array_equal(c1.jacobian, c2.jacobian)
+        n_ok += 1
+    assert n_ok >= 3

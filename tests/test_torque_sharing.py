@@ -503,3 +503,147 @@ def test_active_set_iterations_vs_brute_force_random():
         assert np.max(np.abs(res.u - ref)) < 1e-7 * max(1.0, np.abs(ref).max()), res
         n_as += res.solver == "active-set"
     assert n_as >= 10
+
+
+# ---------------------------------------------------------------------- compiled kernel
+def _kernel_or_skip():
+    from slipctl.control import torque_sharing as ts
+
+    if ts._load_kernel() is None:
+        pytest.skip("no C compiler: the numpy path is the only one")
+    return ts
+
+
+def _pair(**kw):
+    """The same QP twice: compiled kernel and numpy path."""
+    a, b = build_torque_sharing(**kw), build_torque_sharing(**kw)
+    b.use_kernel = False
+    return a, b
+
+
+def _agree(ra, rb, tol=1e-12):
+    scale = max(1.0, float(np.abs(rb.u).max()))
+    assert np.max(np.abs(ra.u - rb.u)) <= tol * scale, (ra, rb)
+    assert ra.active_set == rb.active_set, (ra.active_set, rb.active_set)
+    assert abs(ra.objective - rb.objective) <= 1e-10 * max(1.0, abs(rb.objective))
+    assert ra.eq_residual < 1e-8 and ra.ineq_violation <= 1e-8
+
+
+def test_kernel_and_numpy_paths_agree_aslip_size():
+    """Random eqns 27-31 sequences, proportional and min_effort, with friction rows and torque
+    limits active on some ticks: the compiled kernel equals the numpy path to 1e-12 (relative
+    to max |u|), tick after tick (warm active sets), and it is the path that ran."""
+    _kernel_or_skip()
+    rng = np.random.default_rng(31)
+    W = np.array([1e-2, 1e-2, 1e-4, 1e-4])
+    n_kernel = n_active = 0
+    for sharing in ("proportional", "min_effort"):
+        ka, kb = _pair(
+            n_unknowns=4,
+            n_equalities=3,
+            sharing=sharing,
+            sharing_pairs=[(0, 1)],
+            n_contacts=2,
+            bounded=(0, 1),
+            effort_weights=W,
+        )
+        for _ in range(40):
+            theta, alphas, lengths, A, b, w = random_double_stance(rng)
+            S = contact_map(theta, alphas, lengths)
+            lim = rng.uniform(5.0, 200.0)
+            mu = rng.uniform(0.05, 1.2)
+            kw = dict(contact_map=S, mu=mu, lower=[-lim, -lim, 0, 0], upper=[lim, lim, 0, 0])
+            if sharing == "proportional":
+                kw["sharing_weights"] = [w]
+            for k in range(3):  # three ticks of a slowly changing problem
+                bk = b + rng.normal(size=3) * 1e-2 * k
+                try:
+                    rb = kb.solve(A, bk, **kw)
+                except NoSolutionFound:
+                    with pytest.raises(NoSolutionFound):
+                        ka.solve(A, bk, **kw)
+                    continue
+                ra = ka.solve(A, bk, **kw)
+                _agree(ra, rb)
+                n_kernel += ra.solver in ("kkt", "active-set")
+                n_active += bool(ra.active_set)
+    assert n_kernel >= 150 and n_active >= 20, (n_kernel, n_active)
+
+
+def test_kernel_and_numpy_paths_agree_multibody_size():
+    """Unknowns [tau (6), lambda (4)] as in test_multibody_sized_problem, limits that bind."""
+    _kernel_or_skip()
+    rng = np.random.default_rng(37)
+    n = 10
+    Sel = np.zeros((4, n))
+    Sel[:, 6:] = np.eye(4)
+    ka, kb = _pair(
+        n_unknowns=n, n_equalities=7, sharing_pairs=[(0, 3)], n_contacts=2, bounded=range(6)
+    )
+    n_ok = 0
+    for _ in range(30):
+        A = rng.normal(size=(7, n))
+        lam = np.array([rng.uniform(-20, 20), rng.uniform(200, 500)] * 2)
+        b = A @ np.r_[rng.normal(size=6) * 30, lam]
+        kw = dict(
+            sharing_weights=[lam[[1, 3]]],
+            contact_map=Sel,
+            mu=0.8,
+            lower=-40 * np.ones(n),
+            upper=40 * np.ones(n),
+        )
+        try:
+            rb = kb.solve(A, b, **kw)
+        except NoSolutionFound:
+            continue
+        _agree(ka.solve(A, b, **kw), rb, tol=1e-11)
+        n_ok += 1
+    assert n_ok >= 10
+
+
+def test_kernel_bad_input_and_infeasible_like_numpy():
+    """NaN input: ParameterError naming the argument; infeasible inequalities: NoSolutionFound
+    with the problem and status, as on the numpy path."""
+    _kernel_or_skip()
+    rng = np.random.default_rng(41)
+    theta, alphas, lengths, A, b, w = random_double_stance(rng)
+    S = contact_map(theta, alphas, lengths)
+    qp = build_torque_sharing(4, 3, sharing_pairs=[(0, 1)], n_contacts=2)
+    qp.solve(A, b, sharing_weights=[w], contact_map=S, mu=1.0)
+    assert qp._kern is not None
+    bad = A.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(ParameterError, match="A_eq"):
+        qp.solve(bad, b, sharing_weights=[w], contact_map=S)
+    with pytest.raises(ParameterError, match="contact_map"):
+        qp.solve(A, b, sharing_weights=[w], contact_map=np.full((4, 4), np.inf))
+    with pytest.raises(NoSolutionFound) as exc:
+        qp.solve(A, b, sharing_weights=[w], contact_map=S, mu=1e-4)  # no tangential force
+    assert exc.value.problem is not None and exc.value.status
+
+
+def test_kernel_compiles_into_cache_and_can_be_disabled(tmp_path, monkeypatch):
+    """Compiled lazily into $SLIPCTL_CACHE_DIR/qp-kernel/<source hash>/; SLIPCTL_NO_CKERNEL=1
+    or no compiler: no kernel, and the QP solves on the numpy path."""
+    from slipctl.control import torque_sharing as ts
+
+    monkeypatch.setattr(ts, "_KERNEL", [])
+    monkeypatch.setenv("SLIPCTL_CACHE_DIR", str(tmp_path))
+    fn = ts._load_kernel()
+    if fn is not None:
+        libs = list((tmp_path / "qp-kernel").glob("*/libts_solve.so"))
+        assert len(libs) == 1 and libs[0].parent.name in str(ts._kernel_cache_dir())
+    monkeypatch.setattr(ts, "_KERNEL", [])
+    monkeypatch.setenv("SLIPCTL_NO_CKERNEL", "1")
+    assert ts._load_kernel() is None
+    rng = np.random.default_rng(43)
+    _, _, _, A, b, w = random_double_stance(rng)
+    qp = build_torque_sharing(4, 3, sharing_pairs=[(0, 1)])
+    res = qp.solve(A, b, sharing_weights=[w])
+    assert qp.use_kernel is False and res.solver == "kkt"
+    assert np.max(np.abs(res.u - closed_form(A, b, w))) < 1e-9
+    monkeypatch.setattr(ts, "_KERNEL", [])
+    monkeypatch.delenv("SLIPCTL_NO_CKERNEL")
+    monkeypatch.setattr(ts.shutil, "which", lambda name: None)
+    monkeypatch.setenv("SLIPCTL_CACHE_DIR", str(tmp_path / "empty"))
+    assert ts._load_kernel() is None  # no compiler, nothing cached

@@ -70,6 +70,7 @@ from .targets import TorsoGains, TorsoTargets, compute_torso_targets
 from .torque_sharing import TorqueSharingResult, build_torque_sharing
 
 SHARING = ("proportional", "min_effort")
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 FOOT_MODELS = ("flat", "pin")
 
 #: Layout of the unknown vector ``u``.
@@ -238,12 +239,27 @@ class DoubleStanceController:
         radii = pad_radii(robot)
         self._pad_radius = (radii["heel"], radii["metatarsal"])
         self._last_cop: dict[str, np.ndarray] = {}
-        self.last_terms: ControlModelTerms | None = None
+        self._last_terms: ControlModelTerms | None = None
         self._flat_cache: dict = {}
         self._zero_nv = np.zeros(self.nv)
         self._hip_joints = tuple(self.layout.legs[side].hip_joint for side in SIDES)
         self._limits_key: dict[int, tuple] = {}
         self._bounds_last: tuple | None = None  # (key, (lower, upper)) of the last tick
+        # Flat-foot tick (:meth:`_tick_flat`): constants read once, buffers filled in place.
+        self._model, self._data = model, self.control_model.data
+        self._locked_v = list(self.control_model.locked_for(SIDES))
+        self._keep = np.array([i for i in range(self.nv) if i not in self._locked_v], dtype=int)
+        self._foot_frames = tuple(self.layout.legs[s].foot_frame for s in SIDES)
+        d0 = model.createData()
+        pin.computeSubtreeMasses(model, d0)
+        self._leg_mass = tuple(float(d0.mass[j]) for j in self._hip_joints)  # [kg]
+        # A passive torque acts on the result only through the unlocked coordinates: the
+        # default one (midfoot spring-dampers) acts on the midfeet alone, locked here.
+        self._passive_matters = passive_torque is not None or callable(
+            getattr(robot, "passive_torque", None)
+        )
+        self._tick_cache: dict = {}
+        self._last_eval: tuple | None = None  # (q, v, cops, flat sides) of the last tick
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
         cop = measured_cop(contact_of(contacts, side))
@@ -422,6 +438,148 @@ class DoubleStanceController:
             rhs[2 * i + 1] = m_leg * (self.gravity[1] - drift_c[2])
         return mJc, rhs
 
+    @property
+    def last_terms(self) -> ControlModelTerms | None:
+        """Control-model terms of the last tick (:meth:`ControlModel.evaluate` at its state,
+        evaluated on first access after a flat-foot tick)."""
+        if self._last_eval is not None:
+            q, v, cops, flat_sides = self._last_eval
+            self._last_terms = self.control_model.evaluate(q, v, cops, flat=flat_sides)
+            self._last_eval = None
+        return self._last_terms
+
+    def _tick_structure(self, layout: tuple) -> tuple:
+        """Constant index arrays and templates of :meth:`_tick_flat` for one contact layout
+        (``((side, n_rows, pinned pad), ...)``), built once."""
+        hit = self._tick_cache.get(layout)
+        if hit is not None:
+            return hit
+        k = self._keep
+        nk = len(k)
+        n_rows = sum(nrow for _, nrow, _ in layout)
+        n_eq = 9 + n_rows
+        r0 = 3 + n_rows
+        rhs = np.zeros((nk, 7 + n_rows), order="F")
+        rhs[self._act_in(k), np.arange(6)] = 1.0  # S_rᵀ
+        # X (nk, 7 + n_rows) -> [B_k | a0_k] (nk, 15): torques as they are, contact
+        # multipliers from the 8 pad-force unknowns (G), the drift column last.
+        G = np.zeros((7 + n_rows, 15))
+        G[np.arange(6), np.arange(6)] = 1.0
+        G[6 + n_rows, 14] = 1.0
+        row = 0
+        for side, nrow, kp in layout:
+            cols = 6 + 4 * SIDES.index(side)
+            if nrow == 3:
+                G[6 + row : 8 + row, cols : cols + 4] = ((1.0, 0.0, 1.0, 0.0), (0.0, 1.0, 0.0, 1.0))
+            else:
+                G[6 + row : 8 + row, cols + 2 * kp : cols + 2 * kp + 2] = np.eye(2)
+            row += nrow
+        A = np.zeros((n_eq, N_U_FLAT))
+        for i, side in enumerate(SIDES):
+            idx = FLAT_INDEX[side]
+            for pad in idx["pads"]:
+                A[r0 + 2 * i, pad[0]] -= 1.0
+                A[r0 + 2 * i + 1, pad[1]] -= 1.0
+            A[r0 + 2 * i, idx["force"][0]] += 1.0
+            A[r0 + 2 * i + 1, idx["force"][1]] += 1.0
+            A[r0 + 4 + i, idx["normal"]] = 1.0
+            A[r0 + 4 + i, [idx["pads"][0][1], idx["pads"][1][1]]] = -1.0
+        # Rows acting on the accelerations: the torso's (unit rows), the contacts' J, the leg
+        # COMs' m J_c; filled per tick, all columns (the kept ones are taken at once).
+        E = np.zeros((r0 + 4, self.nv))
+        E[np.arange(3), list(self.layout.base_v)] = 1.0
+        kk = (k[:, None] * self.nv + k[None, :]).ravel()  # M_r as one take of M's entries
+        hit = (n_rows, n_eq, r0, rhs, G, A, E, kk, np.zeros(r0 + 4))
+        self._tick_cache[layout] = hit
+        return hit
+
+    def _tick_flat(self, q, v, loaded, torso_acc, tau_known):
+        """Equality rows of ``foot_model="flat"`` in one pass over the model (the arithmetic of
+        :meth:`pad_points`, :meth:`ControlModel.evaluate` and :meth:`build_equalities_flat`,
+        with one set of Pinocchio calls and the templates of :meth:`_tick_structure`).
+
+        Returns:
+            ``(A (n_eq, 20), b (n_eq,), [B | a0] on the unlocked coordinates (nk, 15), pads,
+            reference points)``: ``a[keep] = a0 + B u[:14]``.
+        """
+        model, data = self._model, self._data
+        vc = np.array(v, dtype=float)
+        vc[self._locked_v] = 0.0
+        M = pin.crba(model, data, q)
+        h = pin.nonLinearEffects(model, data, q, vc)
+        pin.forwardKinematics(model, data, q, vc, self._zero_nv)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        oMf = data.oMf
+        pads, cops, layout = {}, {}, []
+        for side, fids in self._pad_frames.items():
+            pts = np.empty((2, 2))
+            for kp, (fid, r) in enumerate(zip(fids, self._pad_radius, strict=True)):
+                p = oMf[fid].translation
+                pts[kp] = (p[0], p[2] - r)
+            pads[side] = pts
+            if all(loaded[side]):
+                cops[side] = 0.5 * (pts[0] + pts[1])
+                layout.append((side, 3, None))
+            else:
+                kp = 0 if loaded[side][0] else 1
+                cops[side] = pts[kp]
+                layout.append((side, 2, kp))
+        layout = tuple(layout)
+        n_rows, n_eq, r0, rhs0, G0, A0, E, kk, c0 = self._tick_structure(layout)
+        G = G0.copy()
+        row = 3
+        for (side, nrow, _), fid in zip(layout, self._foot_frames, strict=True):
+            # ControlModel.evaluate's point-contact terms, written into the rows of E.
+            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            p = oMf[fid].translation
+            lx, _, lz, _, alpha, _ = pin.getFrameClassicalAcceleration(
+                model, data, fid, _LWA
+            ).vector.tolist()
+            w = float(pin.getFrameVelocity(model, data, fid, _LWA).angular[1])
+            cx, cz = cops[side].tolist()
+            rx, rz = cx - float(p[0]), cz - float(p[2])
+            wy = J6[4]
+            np.add(J6[0], rz * wy, out=E[row])
+            np.subtract(J6[2], rx * wy, out=E[row + 1])
+            c0[row] = -(lx + alpha * rz - w * w * rx)
+            c0[row + 1] = -(lz - alpha * rx - w * w * rz)
+            if nrow == 3:
+                E[row + 2] = wy
+                c0[row + 2] = -alpha
+                r = (pads[side] - cops[side]).tolist()
+                cols = 6 + 4 * SIDES.index(side)
+                G[row + 5, cols : cols + 4] = (r[0][1], -r[0][0], r[1][1], -r[1][0])
+            row += nrow
+        # eqn 57 rows (as _leg_com_rows): m_i J_c,i and m_i (g − c̈_i drift).
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
+        gx, gz = self.gravity.tolist()
+        for i, (j, m_leg) in enumerate(zip(self._hip_joints, self._leg_mass, strict=True)):
+            drift_c = (data.oMi[j].rotation @ data.acom[j]).tolist()
+            Jc = pin.jacobianSubtreeCenterOfMass(model, data, j)
+            np.multiply(Jc[0], m_leg, out=E[r0 + 2 * i])
+            np.multiply(Jc[2], m_leg, out=E[r0 + 2 * i + 1])
+            c0[r0 + 2 * i] = m_leg * (gx - drift_c[0])
+            c0[r0 + 2 * i + 1] = m_leg * (gz - drift_c[2])
+        c0[:3] = torso_acc
+        Ek = E.take(self._keep, axis=1)
+        rhs = rhs0.copy(order="F")
+        rhs[:, 6 : 6 + n_rows] = Ek[3 : 3 + n_rows].T  # J_rᵀ (S_rᵀ columns in the template)
+        rhs[:, 6 + n_rows] = (tau_known - h).take(self._keep)
+        _, X, info = dposv(M.take(kk).reshape(len(self._keep), -1), rhs, overwrite_b=1)
+        if info != 0:
+            raise NoSolutionFound(
+                "control-model mass matrix not positive definite", status=str(info)
+            )
+        Bk = X @ G  # [B | a0] on the kept coordinates
+        R = Ek @ Bk
+        A = A0.copy()
+        A[: r0 + 4, :14] += R[:, :14]
+        b = np.zeros(n_eq)
+        np.subtract(c0, R[:, 14], out=b[: r0 + 4])
+        self._last_eval = (q, vc, dict(cops), tuple(s for s, nrow, _ in layout if nrow == 3))
+        return A, b, Bk, pads, cops
+
     def pad_points(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Side -> ``(2, 2)`` world ``(x, z)`` of the heel and metatarsal pads' lowest points
         (their contact points on the ground) [m]."""
@@ -574,26 +732,18 @@ class DoubleStanceController:
         targets = compute_torso_targets(
             q[:3], v[:3], pos, vel, acc, self.gains, self.pitch_reference, check=False
         )
-        tau_known = np.zeros(self.nv)
-        if self.passive_torque is not None:
-            tau_known = np.asarray(self.passive_torque(q, v), dtype=float)
         flat = self.foot_model == "flat"
+        if self.passive_torque is not None and (self._passive_matters or not flat):
+            tau_known = np.asarray(self.passive_torque(q, v), dtype=float)
+        else:
+            tau_known = self._zero_nv  # acts on the locked midfeet only: no effect
         fallback = False
         if flat:
-            pads = self.pad_points(q)
-            cops, pinned, flat_sides = {}, {}, []
             loaded = {}
             for side in SIDES:
                 lp = _loaded_pads(contact_of(contacts, side))
                 loaded[side] = (True, True) if lp is None or not any(lp) else lp
-                if all(loaded[side]):
-                    cops[side] = 0.5 * (pads[side][0] + pads[side][1])
-                    flat_sides.append(side)
-                else:
-                    pinned[side] = 0 if loaded[side][0] else 1
-                    cops[side] = pads[side][pinned[side]]
-            terms = self.control_model.evaluate(q, v, cops, flat=tuple(flat_sides))
-            A, b, B, a0 = self.build_equalities_flat(terms, pads, pinned, targets.acc, tau_known)
+            A, b, Bk, pads, cops = self._tick_flat(q, v, loaded, targets.acc, tau_known)
         else:
             cops = {}
             for side in SIDES:
@@ -601,7 +751,7 @@ class DoubleStanceController:
                 fallback = fallback or fb
             terms = self.control_model.evaluate(q, v, cops)
             A, b, B, a0 = self.build_equalities(terms, targets.acc, tau_known, cop_acceleration)
-        self.last_terms = terms
+            self._last_terms, self._last_eval = terms, None
 
         if sharing_weights is None:
             w = np.array([measured_normal_force(contact_of(contacts, s)) for s in SIDES])
@@ -668,7 +818,8 @@ class DoubleStanceController:
         tau = np.zeros(self.nv)
         tau[self._act] = u[TAU]
         if flat:
-            a = a0 + B @ u[:14]
+            a = np.zeros(self.nv)
+            a[self._keep] = Bk[:, 14] + Bk[:, :14] @ u[:14]
             contact_force, hip = {}, {}
             ul = u.tolist()
             for s in SIDES:

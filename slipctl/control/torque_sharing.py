@@ -58,8 +58,15 @@ References:
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
 import math
+import os
+import shutil
+import subprocess
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -126,6 +133,415 @@ _MAX_SWAPS = 12
 def _absmax(v: np.ndarray) -> float:
     """``max |v|`` of a short vector (python-level: cheaper than two numpy reductions)."""
     return max(map(abs, v.tolist()), default=0.0)
+
+
+# ---------------------------------------------------------------------- compiled kernel
+#: C source of the hot path (relaxation ``"none"``): the same active-set iterations and checks
+#: as :meth:`TorqueSharingQP._warm_solve`, :meth:`TorqueSharingQP._range_space` and
+#: :meth:`TorqueSharingQP._result_warm`, with the row normalisation of
+#: :meth:`TorqueSharingQP._assemble_hard`, in one call. It exists because those numpy steps
+#: cost 150-300 us per solve at the sizes used here against < 15 us in C (docs/torque_sharing.md,
+#: "Speed"); the Python path stays, and is used when no compiler is found, with
+#: ``SLIPCTL_NO_CKERNEL=1``, or with ``qp.use_kernel = False``.
+_KERNEL_SOURCE = r"""
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Torque-sharing QP, relaxation "none", H = diag(W), g = 0: the active-set iterations of
+   TorqueSharingQP._warm_solve / _range_space and the checks of _result_warm, in one call.
+
+   ctx (uint64 addresses): 0 itab (int32), 1 dtab (double), 2 A (m x n), 3 b (m),
+   4 S (2 nc x n), 5 P (n_share x n, sharing rows), 6 mu (nc), 7 lo (n_in, caller units),
+   8 hi (n_in), 9 W (n), 10 W^-1 (n), 11 work (int32, n_in), 12 side (uint8, n_in),
+   13 x (n, out), 14 out (4 doubles: eq residual, share residual, max violation, objective),
+   15 active (uint8, n_in, out), 16 scratch (doubles), 17 bounded indices (int32).
+   itab: 0 n, 1 m, 2 n_share, 3 nc, 4 friction, 5 n_bound, 6 n_work (in/out),
+         7 max swaps, 8 swaps done (out).
+   dtab: 0 feasibility tol, 1 active tol, 2 min normal force (unused: in lo).
+   Returns 0: certified optimum; 1: not certified (dependent rows, cycle, swaps exhausted,
+   non-finite numbers): the caller's Python path decides. */
+
+#define PTR(T, k) ((T *)(uintptr_t)ctx[k])
+
+static int chol(double *G, int r)
+{ /* lower Cholesky in place (row-major r x r); j + 1 if row j depends on the rows before it
+     (pivot <= 1e-12 of its diagonal entry, or not a number), 0 otherwise */
+    for (int j = 0; j < r; j++) {
+        double d0 = G[j * r + j], s = d0;
+        for (int k = 0; k < j; k++) s -= G[j * r + k] * G[j * r + k];
+        if (!(s > 1e-12 * d0)) return j + 1;
+        double d = sqrt(s);
+        G[j * r + j] = d;
+        for (int i = j + 1; i < r; i++) {
+            double t = G[i * r + j];
+            for (int k = 0; k < j; k++) t -= G[i * r + k] * G[j * r + k];
+            G[i * r + j] = t / d;
+        }
+    }
+    return 0;
+}
+
+static void chol_solve(const double *L, int r, double *y)
+{
+    for (int i = 0; i < r; i++) {
+        double t = y[i];
+        for (int k = 0; k < i; k++) t -= L[i * r + k] * y[k];
+        y[i] = t / L[i * r + i];
+    }
+    for (int i = r - 1; i >= 0; i--) {
+        double t = y[i];
+        for (int k = i + 1; k < r; k++) t -= L[k * r + i] * y[k];
+        y[i] = t / L[i * r + i];
+    }
+}
+
+int ts_solve(const uint64_t *ctx)
+{
+    int32_t *it = PTR(int32_t, 0);
+    const double *dt = PTR(const double, 1);
+    const double *A = PTR(const double, 2), *b = PTR(const double, 3);
+    const double *S = PTR(const double, 4), *P = PTR(const double, 5);
+    const double *mu = PTR(const double, 6), *lo = PTR(const double, 7);
+    const double *hi = PTR(const double, 8), *W = PTR(const double, 9);
+    const double *Wi = PTR(const double, 10);
+    int32_t *work = PTR(int32_t, 11);
+    uint8_t *side = PTR(uint8_t, 12);
+    double *x = PTR(double, 13), *out = PTR(double, 14);
+    uint8_t *active = PTR(uint8_t, 15);
+    double *sc = PTR(double, 16);
+    const int32_t *bidx = PTR(const int32_t, 17);
+    const int n = it[0], m = it[1], nsh = it[2], nc = it[3], fr = it[4], nb = it[5];
+    const int max_swaps = it[7];
+    const int ne = m + nsh, ncr = nc * (fr ? 3 : 1), nin = ncr + nb, rmax = ne + nin;
+    const double tol = dt[0], atol = dt[1];
+    int nw = it[6];
+    it[8] = 0;
+
+    double *Ah = sc;                 /* ne x n  */
+    double *bh = Ah + ne * n;        /* ne      */
+    double *Cn = bh + ne;            /* nin x n */
+    double *lon = Cn + nin * n, *hin = lon + nin, *cn = hin + nin;
+    double *Aa = cn + nin;           /* rmax x n */
+    double *AW = Aa + rmax * n;      /* rmax x n */
+    double *ba = AW + rmax * n;      /* rmax */
+    double *G = ba + rmax;           /* rmax^2 */
+    double *y = G + rmax * rmax, *dy = y + rmax;
+    double *cu = dy + rmax, *viol = cu + nin, *yprev = viol + nin;
+    int last = -1; /* row added at the previous iteration */
+    for (int r = 0; r < nin; r++) yprev[r] = 0.0;
+
+    /* normalised rows (TorqueSharingQP._assemble_hard / _fill_contact_rows) */
+    for (int i = 0; i < m; i++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += A[i * n + j] * A[i * n + j];
+        s = sqrt(s);
+        if (!(s >= 1e-300)) s = (s != s) ? s : 1e-300;
+        for (int j = 0; j < n; j++) Ah[i * n + j] = A[i * n + j] / s;
+        bh[i] = b[i] / s;
+    }
+    for (int i = 0; i < nsh; i++) {
+        memcpy(Ah + (m + i) * n, P + i * n, sizeof(double) * n);
+        bh[m + i] = 0.0;
+    }
+    for (int c = 0; c < nc; c++) {
+        const double *sx = S + (2 * c) * n, *sy = S + (2 * c + 1) * n;
+        for (int j = 0; j < n; j++) {
+            Cn[c * n + j] = sy[j];
+            if (fr) {
+                double t = mu[c] * sy[j];
+                Cn[(nc + c) * n + j] = sx[j] - t;
+                Cn[(2 * nc + c) * n + j] = sx[j] + t;
+            }
+        }
+    }
+    for (int r = 0; r < ncr; r++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += Cn[r * n + j] * Cn[r * n + j];
+        s = sqrt(s);
+        if (!(s >= 1e-300)) s = (s != s) ? s : 1e-300;
+        cn[r] = s;
+        for (int j = 0; j < n; j++) Cn[r * n + j] /= s;
+    }
+    for (int r = 0; r < nb; r++) {
+        double *row = Cn + (ncr + r) * n;
+        for (int j = 0; j < n; j++) row[j] = 0.0;
+        row[bidx[r]] = 1.0;
+        cn[ncr + r] = 1.0;
+    }
+    for (int r = 0; r < nin; r++) {
+        lon[r] = lo[r] / cn[r];
+        hin[r] = hi[r] / cn[r];
+    }
+
+    for (int iter = 0; iter < max_swaps; iter++) {
+        const int rows = ne + nw;
+        /* range-space KKT point with the working rows at their bound */
+        memcpy(Aa, Ah, sizeof(double) * ne * n);
+        memcpy(ba, bh, sizeof(double) * ne);
+        for (int t = 0; t < nw; t++) {
+            int r = work[t];
+            memcpy(Aa + (ne + t) * n, Cn + r * n, sizeof(double) * n);
+            ba[ne + t] = side[r] ? lon[r] : hin[r];
+        }
+        double ymax = 0.0;
+        if (rows == 0) {
+            for (int j = 0; j < n; j++) x[j] = 0.0;
+        } else {
+            for (int r = 0; r < rows; r++)
+                for (int j = 0; j < n; j++) AW[r * n + j] = Aa[r * n + j] * Wi[j];
+            for (int r = 0; r < rows; r++)
+                for (int s = 0; s <= r; s++) {
+                    double t = 0.0;
+                    for (int j = 0; j < n; j++) t += AW[r * n + j] * Aa[s * n + j];
+                    G[r * rows + s] = t;
+                    G[s * rows + r] = t;
+                }
+            int dep = chol(G, rows);
+            if (dep) {
+                /* A working row of C that depends on the rows before it (a degenerate vertex,
+                   e.g. two friction rows of a symmetric stance) leaves the set: its bound
+                   still holds if the point stays feasible (checked below), with multiplier 0. */
+                if (dep - 1 < ne) return 1;
+                int t0 = dep - 1 - ne;
+                if (last >= 0) {
+                    /* the row added last made the set dependent: it replaces the working row
+                       with the smallest multiplier at the previous iterate */
+                    t0 = -1;
+                    for (int t = 0; t < nw; t++)
+                        if (work[t] != last && (t0 < 0 || yprev[work[t]] < yprev[work[t0]]))
+                            t0 = t;
+                    if (t0 < 0) return 1;
+                }
+                for (int t = t0; t < nw - 1; t++) work[t] = work[t + 1];
+                nw--;
+                it[8]++;
+                last = -1;
+                continue;
+            }
+            memcpy(y, ba, sizeof(double) * (size_t)rows);
+            chol_solve(G, rows, y);
+            for (int pass = 0; pass < 2; pass++) {
+                for (int j = 0; j < n; j++) {
+                    double t = 0.0;
+                    for (int r = 0; r < rows; r++) t += y[r] * AW[r * n + j];
+                    x[j] = t;
+                }
+                if (pass) break;
+                for (int r = 0; r < rows; r++) { /* one step of iterative refinement */
+                    double t = ba[r];
+                    for (int j = 0; j < n; j++) t -= Aa[r * n + j] * x[j];
+                    dy[r] = t;
+                }
+                chol_solve(G, rows, dy);
+                for (int r = 0; r < rows; r++) y[r] += dy[r];
+            }
+            for (int r = 0; r < rows; r++) {
+                double a = fabs(y[r]);
+                if (!(a <= ymax)) ymax = a;
+            }
+            if (!isfinite(ymax)) return 1;
+            for (int t = 0; t < nw; t++) yprev[work[t]] = fabs(y[ne + t]);
+        }
+        double worst = 1e-9 * (ymax > 1.0 ? ymax : 1.0);
+        int drop = -1;
+        for (int t = 0; t < nw; t++) { /* lambda = -y: an active lower row needs lambda <= 0 */
+            double yk = y[ne + t], bad = side[work[t]] ? -yk : yk;
+            if (bad > worst) { worst = bad; drop = t; }
+        }
+        if (drop >= 0) {
+            for (int t = drop; t < nw - 1; t++) work[t] = work[t + 1];
+            nw--;
+            it[8]++;
+            last = -1;
+            continue;
+        }
+        int rv = -1;
+        double vbest = 0.0;
+        for (int r = 0; r < nin; r++) {
+            double t = 0.0;
+            for (int j = 0; j < n; j++) t += Cn[r * n + j] * x[j];
+            cu[r] = t;
+            double vl = lon[r] - t, vh = t - hin[r];
+            double v = vl > vh ? vl : vh;
+            if (v != v) return 1;
+            viol[r] = v;
+            if (rv < 0 || v > vbest) { rv = r; vbest = v; }
+        }
+        if (rv >= 0 && vbest > tol) {
+            for (int t = 0; t < nw; t++)
+                if (work[t] == rv) return 1; /* violated although held at its bound */
+            int t = nw;
+            while (t > 0 && work[t - 1] > rv) { work[t] = work[t - 1]; t--; }
+            work[t] = rv;
+            nw++;
+            side[rv] = (lon[rv] - cu[rv]) >= (cu[rv] - hin[rv]);
+            it[8]++;
+            last = rv;
+            continue;
+        }
+        double eq = 0.0;
+        for (int i = 0; i < ne; i++) {
+            double t = -bh[i];
+            for (int j = 0; j < n; j++) t += Ah[i * n + j] * x[j];
+            t = fabs(t);
+            if (!(t <= eq)) eq = t;
+        }
+        if (!(eq <= tol)) return 1;
+        it[6] = nw;
+        /* result in the caller's units (TorqueSharingQP._result_warm) */
+        double er = 0.0;
+        for (int i = 0; i < m; i++) {
+            double t = 0.0;
+            for (int j = 0; j < n; j++) t += A[i * n + j] * x[j];
+            t = fabs(t - b[i]);
+            if (!(t <= er)) er = t;
+        }
+        double sr = 0.0;
+        for (int i = 0; i < nsh; i++) {
+            double t = 0.0;
+            for (int j = 0; j < n; j++) t += P[i * n + j] * x[j];
+            t = fabs(t);
+            if (t > sr) sr = t;
+        }
+        double vmax = -INFINITY;
+        for (int r = 0; r < nin; r++) {
+            double v = viol[r] * cn[r];
+            int k = r < ncr ? r % nc : r;
+            double s = 1.0 + fabs(cu[k] * cn[k]);
+            active[r] = v > -atol * s;
+            if (v > vmax) vmax = v;
+        }
+        double obj = 0.0;
+        for (int j = 0; j < n; j++) obj += W[j] * x[j] * x[j];
+        out[0] = er;
+        out[1] = sr;
+        out[2] = vmax;
+        out[3] = 0.5 * obj;
+        if (!(isfinite(er) && isfinite(obj))) return 1;
+        return 0;
+    }
+    return 1;
+}
+"""
+
+_KERNEL: list = []  # [ctypes function or None], loaded once
+
+
+def _kernel_cache_dir() -> Path:
+    root = os.environ.get("SLIPCTL_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "slipctl"
+    )
+    digest = hashlib.sha256(_KERNEL_SOURCE.encode()).hexdigest()[:16]
+    return Path(root) / "qp-kernel" / digest
+
+
+def _load_kernel():
+    """The compiled ``ts_solve`` (ctypes), compiled with the system ``cc`` on first use into a
+    cache folder keyed by the source's hash; ``None`` without a compiler or with
+    ``SLIPCTL_NO_CKERNEL=1``."""
+    if _KERNEL:
+        return _KERNEL[0]
+    fn = None
+    if os.environ.get("SLIPCTL_NO_CKERNEL", "") not in ("1", "true", "yes"):
+        try:
+            fn = _compile_kernel()
+        except (OSError, subprocess.SubprocessError):
+            fn = None
+    _KERNEL.append(fn)
+    return fn
+
+
+def _compile_kernel():
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    folder = _kernel_cache_dir()
+    lib = folder / "libts_solve.so"
+    if not lib.exists():
+        if cc is None:
+            return None
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            src = Path(tmp) / "ts_solve.c"
+            src.write_text(_KERNEL_SOURCE)
+            out = Path(tmp) / "libts_solve.so"
+            # no contraction (FMA) and no fast-math: IEEE operations in the written order
+            subprocess.run(
+                [
+                    cc,
+                    "-O2",
+                    "-ffp-contract=off",
+                    "-fPIC",
+                    "-shared",
+                    "-o",
+                    str(out),
+                    str(src),
+                    "-lm",
+                ],
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
+            os.replace(out, lib)  # atomic: a concurrent loader sees the old file or the new
+    fn = ctypes.CDLL(str(lib)).ts_solve
+    fn.argtypes = (ctypes.c_void_p,)
+    fn.restype = ctypes.c_int
+    return fn
+
+
+class _KernelState:
+    """Buffers of one QP's compiled solve (their addresses are in ``ctx``)."""
+
+    def __init__(self, qp: TorqueSharingQP, fn):
+        n, m, nc, nin = qp.n, qp.n_eq_user, qp.n_contacts, qp.n_in
+        nsh = len(qp.pairs)
+        ne, rmax = m + nsh, m + nsh + nin
+        self.fn = fn
+        self.A = np.zeros((max(m, 1), n))
+        self.b = np.zeros(max(m, 1))
+        self.S = np.zeros((max(2 * nc, 1), n))
+        self.mu = np.ones(max(nc, 1))
+        self.W = np.ones(n)
+        self.Wi = np.ones(n)
+        self.work = np.zeros(max(nin, 1), dtype=np.int32)
+        self.side = np.zeros(max(nin, 1), dtype=np.uint8)
+        self.x = np.zeros(n)
+        self.out = np.zeros(4)
+        self.active = np.zeros(max(nin, 1), dtype=np.uint8)
+        size = ne * n + ne + nin * n + 3 * nin + 2 * rmax * n + 3 * rmax + rmax * rmax + 3 * nin
+        self.scratch = np.zeros(size + 1)
+        self.bidx = np.array(list(qp.bounded) or [0], dtype=np.int32)
+        self.itab = np.array(
+            [n, m, nsh, nc, int(qp.friction), len(qp.bounded), 0, _MAX_SWAPS, 0], dtype=np.int32
+        )
+        self.dtab = np.array([qp.feasibility_tol, _ACTIVE_TOL, 0.0])
+        self.P = qp._P if nsh else np.zeros((1, n))
+        self.lo, self.hi = qp._lo, qp._hi  # updated in place by set_limits & co.
+        arrays = (
+            self.itab,
+            self.dtab,
+            self.A,
+            self.b,
+            self.S,
+            self.P,
+            self.mu,
+            self.lo,
+            self.hi,
+            self.W,
+            self.Wi,
+            self.work,
+            self.side,
+            self.x,
+            self.out,
+            self.active,
+            self.scratch,
+            self.bidx,
+        )
+        self.keep = arrays  # the ctx holds raw addresses: keep the arrays alive
+        self.ctx = np.array([a.ctypes.data for a in arrays], dtype=np.uint64)
+        self.ctx_addr = int(self.ctx.ctypes.data)
+        self.version: tuple | None = None  # (W, mu) versions copied in
+        self.warm: object = None  # the qp._warm_set the work/side buffers hold
+        self.labels: dict[bytes, tuple[str, ...]] = {}
 
 
 class TorqueSharingProblem(NamedTuple):
@@ -313,11 +729,16 @@ class TorqueSharingQP:
         # tried first on the next tick: one KKT solve when the active set does not change.
         self._warm_set: tuple[np.ndarray, np.ndarray] | None = None
         self._contact_key: tuple | None = None  # (read-only contact map, mu) of the C rows
+        #: Use the compiled kernel for relaxation "none" when it can be loaded (see
+        #: :data:`_KERNEL_SOURCE`); set False to force the numpy path.
+        self.use_kernel = True
+        self._kern: _KernelState | None = None
 
     # ------------------------------------------------------------------ slow-changing data
     def set_effort_weights(self, effort_weights) -> None:
         """Store the effort weights ``W > 0`` of ``1/2 sum W_k u_k^2`` [1/unit²] (copied)."""
         self._W = _weights("effort_weights", effort_weights, self.n)
+        self._wmu_version = getattr(self, "_wmu_version", 0) + 1
         self._W_list = self._W.tolist()
         self._W_inv = 1.0 / self._W
         self._H0 = np.diag(self._W)
@@ -333,6 +754,7 @@ class TorqueSharingQP:
                 "mu", np.asarray(mu).tolist(), "> 0 and finite (friction coefficient)"
             )
         self._mu = mus.reshape(-1, 1).copy()
+        self._wmu_version += 1
         self._mu_list = self._mu.ravel().tolist()
 
     def set_min_normal_force(self, min_normal_force: float) -> None:
@@ -443,6 +865,10 @@ class TorqueSharingQP:
                     f"<array of shape {S.shape}>",
                     f"a finite array of shape ({2 * nc}, {n}): rows [f_x, f_y] per contact",
                 )
+        if self.use_kernel and self.fast_path and self.relaxation == "none":
+            out = self._kernel_solve(A, b, S)
+            if out is not None:
+                return out
         if self.fast_path and self.relaxation == "none" and self._warm_set is None:
             out = self._fast(A, b, S)
             if out is not None:
@@ -491,6 +917,59 @@ class TorqueSharingQP:
             x, status, iters, solver = self._proxsuite(pb)
         return self._result(x, status, solver, iters, A, b, S, H, g)
 
+    def _kernel_solve(self, A, b, S) -> TorqueSharingResult | None:
+        """The compiled hot path (:data:`_KERNEL_SOURCE`); ``None`` when the kernel is not
+        available or did not certify an optimum (the numpy path then decides, from the same
+        state)."""
+        k = self._kern
+        if k is None:
+            fn = _load_kernel()
+            if fn is None:
+                self.use_kernel = False
+                return None
+            k = self._kern = _KernelState(self, fn)
+        if self.n_eq_user:
+            k.A[...] = A
+            k.b[...] = b
+        if self.n_contacts:
+            k.S[...] = S
+        if k.version != self._wmu_version:
+            k.W[...] = self._W
+            k.Wi[...] = self._W_inv
+            if self.n_contacts:
+                k.mu[...] = self._mu[:, 0]
+            k.version = self._wmu_version
+        ws = self._warm_set
+        if ws is not k.warm:
+            if ws is None:
+                k.itab[6] = 0
+            else:
+                idx, side = ws
+                k.itab[6] = idx.size
+                k.work[: idx.size] = idx
+                k.side[: side.size] = side
+            k.warm = ws
+        if k.fn(k.ctx_addr) != 0:
+            k.warm = k  # buffers changed by the failed call: reload them next time
+            return None
+        nw = int(k.itab[6])
+        if ws is None and nw == 0 and k.itab[8] == 0:
+            solver = "kkt"  # the equality-constrained optimum was feasible
+        else:
+            solver = "active-set"
+            self._warm_set = (k.work[:nw].astype(int), k.side[: self.n_in].astype(bool))
+            k.warm = self._warm_set
+        key = k.active.tobytes()
+        active = k.labels.get(key)
+        if active is None:
+            mask = k.active[: self.n_in].tolist()
+            active = tuple(lab for lab, a in zip(self.in_labels, mask, strict=True) if a)
+            k.labels[key] = active
+        eq_res, share_res, vmax, objective = k.out.tolist()
+        return TorqueSharingResult(
+            k.x.copy(), "solved", solver, 0, active, eq_res, share_res, vmax, objective
+        )
+
     def _fast(self, A, b, S) -> TorqueSharingResult | None:
         """Hot path (relaxation "none"): raw rows, one LU; ``None`` if proxsuite is needed."""
         n, m = self.n, self.n_eq_user
@@ -520,6 +999,8 @@ class TorqueSharingQP:
         err = max(map(abs, res), default=0.0)
         if not math.isfinite(err) or err > self.feasibility_tol * scale:
             return None  # singular / inconsistent / NaN input: the general path reports it
+        if S is not None and not math.isfinite(float(S.sum())):
+            self._check_inputs(A, b, S)  # raises: a non-finite contact map
         xl = x.tolist()
         viol, active, worst = self._check_caller_units(x, S, xl)
         if viol > self.feasibility_tol * (1.0 + abs(viol)):
@@ -618,7 +1099,8 @@ class TorqueSharingQP:
         if not (math.isfinite(vmax) and math.isfinite(eq_res)):
             self._check_inputs(A, b, S)
             raise NoSolutionFound(
-                "non-finite solution", problem=self._problem(self._H0, np.zeros(self.n)),
+                "non-finite solution",
+                problem=self._problem(self._H0, np.zeros(self.n)),
                 status="solved",
             )
         # A row is reported active within 1e-7 of its bound, relative to 1 + |f_y| of its
