@@ -13,7 +13,12 @@ wall time measures the other jobs); the real-time factors are given in wall and 
   ceiling of any Python simulator loop), for the passive real-time factor at the default step;
 * a bare ``pin.aba`` for one ``Simulator.step`` (input check, evaluation, bristle commit, Euler
   update, the lazy ``FootContacts``), and the regularised-Coulomb evaluation for the cost of the
-  bristle friction (the default).
+  bristle friction (the default);
+* the pure-Python evaluation (``SLIPCTL_NO_CKERNEL=1``, the fallback without a C compiler) for
+  what the compiled contact kernel (``slipctl/multibody/_ckernel.py``) buys.
+
+The simulator's numbers use the compiled kernel when a C compiler is present (the default on
+this box); the note of each entry says which path ran.
 """
 
 from __future__ import annotations
@@ -45,6 +50,8 @@ def _interleaved(fa, fb, n: int, reps: int) -> tuple[float, float, float]:
 
 
 def benchmarks(quick: bool) -> list[Entry]:
+    import os
+
     from slipctl.multibody import ContactParameters, Simulator, load_human
     from slipctl.multibody.simulator import DEFAULT_DT
 
@@ -52,6 +59,16 @@ def benchmarks(quick: bool) -> list[Entry]:
     m = human.model
     d = m.createData()
     sim = Simulator(human)
+    path = "compiled kernel" if sim._kern is not None else "pure Python (no C compiler)"
+    old_env = os.environ.get("SLIPCTL_NO_CKERNEL")
+    os.environ["SLIPCTL_NO_CKERNEL"] = "1"
+    try:
+        sim_py = Simulator(human)
+    finally:
+        if old_env is None:
+            del os.environ["SLIPCTL_NO_CKERNEL"]
+        else:
+            os.environ["SLIPCTL_NO_CKERNEL"] = old_env
     nv = human.nv
     tau = np.zeros(nv)
     q_stand = human.standing_configuration(height_above_ground=-0.0035, com_over=0.25)
@@ -73,6 +90,10 @@ def benchmarks(quick: bool) -> list[Entry]:
     sim_c = Simulator(human, contact=ContactParameters(friction_model="coulomb"))
     t_br, t_co, r_br = _interleaved(lambda: sim._accel(q_stand, v, tau, 0.0),
                                     lambda: sim_c._accel(q_stand, v, tau, 0.0), n, reps)
+    t_k, t_py, r_k = _interleaved(lambda: sim._accel(q_stand, v, tau, 0.0),
+                                  lambda: sim_py._accel(q_stand, v, tau, 0.0), n, reps)
+    t_py2, t_aba4, r_py = _interleaved(lambda: sim_py._accel(q_stand, v, tau, 0.0), aba_stand,
+                                       n, reps)
 
     # passive real-time factor at the default step (from quiet standing, no controller)
     duration = 0.2 if quick else 0.5
@@ -100,24 +121,37 @@ def benchmarks(quick: bool) -> list[Entry]:
         rtf_cpu.append(duration / c_sim)
         rtf_cpu_bare.append(duration / c_bare)
     us = 1e6
+
+    def met(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
+    rtf_c = float(np.median(rtf_cpu))
     return [
         entry("multibody: dynamics evaluation, 4 contacts loaded", t_sim * us, "us",
               "bare pin.aba, same count, same run", t_aba * us,
-              f"median interleaved ratio {r_stand:.2f}; goal <= 3"),
+              f"median interleaved ratio {r_stand:.2f}; goal <= 3 {met(r_stand <= 3)}; {path}"),
         entry("multibody: dynamics evaluation, in flight", t_air * us, "us",
               "bare pin.aba, same count, same run", t_aba2 * us,
-              f"median interleaved ratio {r_air:.2f}; goal <= 3"),
+              f"median interleaved ratio {r_air:.2f}; goal <= 3 {met(r_air <= 3)}; {path}"),
         entry("multibody: Simulator.step, 4 contacts loaded", t_step * us, "us",
               "bare pin.aba, same count, same run", t_aba3 * us,
-              f"median interleaved ratio {r_step:.2f}"),
+              f"median interleaved ratio {r_step:.2f} (no goal); {path}"),
         entry("multibody: evaluation with bristle friction (default)", t_br * us, "us",
               "same with regularised Coulomb, same run", t_co * us,
-              f"median interleaved ratio {r_br:.2f}"),
+              f"median interleaved ratio {r_br:.2f}; {path}"),
+        entry("multibody: evaluation, compiled kernel vs pure Python", t_k * us, "us",
+              "pure-Python fallback evaluation, same run", t_py * us,
+              f"median interleaved ratio {r_k:.2f} (lower = kernel faster); {path}"),
+        entry("multibody: pure-Python evaluation (no-compiler fallback)", t_py2 * us, "us",
+              "bare pin.aba, same count, same run", t_aba4 * us,
+              f"median interleaved ratio {r_py:.2f}; the fallback does not meet <= 3"),
         entry(f"multibody: passive real-time factor, dt={DEFAULT_DT:g} s",
               float(np.median(rtf)), "x real time", "bare aba+Euler python loop, same steps",
               float(np.median(rtf_bare)),
-              f"goal >= 20x; simulator wall / bare-loop wall = {np.median(rtf_ratio):.2f}"),
+              f"wall time (load-sensitive); goal >= 20x; simulator wall / bare-loop wall = "
+              f"{np.median(rtf_ratio):.2f}; {path}"),
         entry(f"multibody: passive real-time factor (CPU time), dt={DEFAULT_DT:g} s",
-              float(np.median(rtf_cpu)), "x real time", "bare aba+Euler python loop, same steps",
-              float(np.median(rtf_cpu_bare)), "goal >= 20x; process CPU time"),
+              rtf_c, "x real time", "bare aba+Euler python loop, same steps",
+              float(np.median(rtf_cpu_bare)),
+              f"goal >= 20x {met(rtf_c >= 20)}; process CPU time; {path}"),
     ]

@@ -228,6 +228,9 @@ class Simulator:
         # per-sphere buffers of the last evaluation, rows: depth [m], volume [m³], f_x [N],
         # f_z [N], p_x [m], p_z [m], slip [m/s], z_eval [m], z_committed [m]
         self._sph = np.zeros((9, n))
+        # the same rows as Python lists for the pure-Python path (no array conversions there)
+        self._pyrows: tuple[list[float], ...] = tuple([0.0] * n for _ in range(8))
+        self._zc_py = [0.0] * n
         self._hb0 = self.dt if self.integrator == "semi_implicit" else 0.0
         self._hb = self._hb0
         self._J = self.data.J  # live view, updated by computeJointJacobians
@@ -355,38 +358,45 @@ class Simulator:
         self._ctx[8] = self._org.ctypes.data
         self._kin = pin.forwardKinematics
 
+    def _rows(self) -> list[list[float]]:
+        """Per-sphere rows of the last evaluation: depth [m], volume [m³], f_x [N], f_z [N],
+        p_x [m], p_z [m], slip [m/s], bristle z [m] (lists)."""
+        if self._kern is not None:
+            return self._sph[:8].tolist()
+        return [list(r) for r in self._pyrows]
+
     # per-sphere views of the last evaluation (lists; tests and the log read them)
     @property
     def _depth(self) -> list[float]:
-        return self._sph[0].tolist()
+        return self._rows()[0]
 
     @property
     def _vol(self) -> list[float]:
-        return self._sph[1].tolist()
+        return self._rows()[1]
 
     @property
     def _fx(self) -> list[float]:
-        return self._sph[2].tolist()
+        return self._rows()[2]
 
     @property
     def _fz(self) -> list[float]:
-        return self._sph[3].tolist()
+        return self._rows()[3]
 
     @property
     def _px(self) -> list[float]:
-        return self._sph[4].tolist()
+        return self._rows()[4]
 
     @property
     def _pz(self) -> list[float]:
-        return self._sph[5].tolist()
+        return self._rows()[5]
 
     @property
     def _slip(self) -> list[float]:
-        return self._sph[6].tolist()
+        return self._rows()[6]
 
     @property
     def _ze(self) -> list[float]:
-        return self._sph[7].tolist()
+        return self._rows()[7]
 
     # ------------------------------------------------------------------ physics
     def _contact_tau(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -433,7 +443,7 @@ class Simulator:
             if d > 0.0:
                 any_contact = True
         if not any_contact:
-            self._sph[:8] = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
+            self._pyrows = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
             return None
         vl = v.tolist()
         # world spatial velocity (at the origin) of every joint: V_j = V_parent + J_j v_j
@@ -444,7 +454,7 @@ class Simulator:
             bz[jid] = bz[par] + j2[k] * vk
             bw[jid] = bw[par] + j4[k] * vk
         kv, av, mu, vs2 = self._kv, self._av, self._mu, self._vs2
-        bristle, zc, hb = self._bristle, self._sph[8].tolist(), self._hb
+        bristle, zc, hb = self._bristle, self._zc_py, self._hb
         kb, cb, zmax = self._kb, self._cb, self._zmax
         wrench = self._wrench
         for i, (R, jid, _, _, _, _) in enumerate(self._geom):
@@ -485,7 +495,7 @@ class Simulator:
                 my += w[2]
             for k in cols_k:
                 tau[k] = j0[k] * fx + j2[k] * fz + j4[k] * my
-        self._sph[:8] = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
+        self._pyrows = (depth, vol, fx_l, fz_l, px_l, pz_l, slip_l, ze)
         return np.array(tau)
 
     def _ground_at(self, x: float) -> float:
@@ -571,16 +581,18 @@ class Simulator:
         return self._last_contacts()
 
     def _last_contacts(self) -> FootContacts:
-        return foot_contacts_from_snapshot(
-            SphereBuffer(self._names, self._sph[:8].copy()), self._left_idx, self._right_idx
-        )
+        if self._kern is None:  # fresh lists per evaluation, never changed afterwards
+            snap: tuple | SphereBuffer = (self._names, *self._pyrows)
+        else:
+            snap = SphereBuffer(self._names, self._sph[:8].copy())
+        return foot_contacts_from_snapshot(snap, self._left_idx, self._right_idx)
 
     # ------------------------------------------------------------------ bristle state
     @property
     def bristle_deflection(self) -> tuple[float, ...]:
         """Committed bristle deflections [m], one per contact sphere (``human.contact_spheres``
         order); zeros with ``friction_model="coulomb"``."""
-        return tuple(self._sph[8].tolist())
+        return tuple(self._sph[8].tolist() if self._kern is not None else self._zc_py)
 
     def reset_contact_state(self, deflection: Any = None) -> None:
         """Set the bristle deflections [m] (None: relaxed, zeros). :meth:`run` starts relaxed.
@@ -592,6 +604,7 @@ class Simulator:
         n = zc.shape[0]
         if deflection is None:
             zc[:] = 0.0
+            self._zc_py = [0.0] * n
             return
         z = np.asarray(deflection, dtype=float)
         if z.shape != (n,) or not np.isfinite(z).all() or np.abs(z).max() > self._zmax:
@@ -599,9 +612,13 @@ class Simulator:
                 "deflection", deflection, f"{n} finite values in ±{self._zmax:g} m"
             )
         zc[:] = z
+        self._zc_py = z.tolist()
 
     def _commit(self) -> None:
-        self._sph[8] = self._sph[7]
+        if self._kern is not None:
+            self._sph[8] = self._sph[7]
+        else:
+            self._zc_py = list(self._pyrows[7])
 
     # ------------------------------------------------------------------ integration
     def _step_raw(
@@ -774,7 +791,7 @@ class Simulator:
         self, rec: LogRecorder, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray
     ) -> None:
         vals: dict[str, Any] = {"q": q, "v": v, "tau": tau}
-        _, _, fx_l, fz_l, px_l, pz_l = self._sph[:6].tolist()
+        _, _, fx_l, fz_l, px_l, pz_l = self._sph[:6].tolist() if self._kern else self._pyrows[:6]
         for side in SIDES:
             fx = fz = mx = mz = 0.0
             for i, sd in enumerate(self._sides):
