@@ -321,3 +321,56 @@ def test_second_biped_erd_human():
         vq[erd.idx_v("right_midfoot")] = 0.0
         a, _ = oracle_forward(erd.model, q, vq, tau_full, ["right_midfoot"], {"right": cop})
         np.testing.assert_allclose(a[:3], cmd.torso_acc_cmd, atol=1e-8)
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_one_pass_stance_evaluation_equals_the_general_one(human, flat):
+    """``evaluate_stance`` (one computeAllTerms pass, ω_y from the joint rates) and
+    ``contact_at`` (the pin moved, no new pass) against ``evaluate`` (crba, rnea, FK, frame
+    velocity; an independent sequence of Pinocchio calls)."""
+    model = human.model
+    rng = np.random.default_rng(11)
+    cm, ref = ControlModel(human), ControlModel(human)
+    for side in ("left", "right"):
+        for _ in range(5):
+            q, v = random_state(model, rng)
+            cop = cop_under_foot(model, q, side, rng)
+            fast = cm.evaluate_stance(q, v, side, cop, flat)
+            slow = ref.evaluate(q, v, {side: cop}, flat=(side,) if flat else ())
+            scale = 1.0 + np.abs(slow.M).max()
+            assert np.abs(fast.M - slow.M).max() < 1e-12 * scale
+            assert np.abs(fast.h - slow.h).max() < 1e-12 * (1.0 + np.abs(slow.h).max())
+            assert fast.locked == slow.locked and np.array_equal(fast.keep, slow.keep)
+            assert np.array_equal(fast.v, slow.v)
+            for a, b in ((fast.contacts[0], slow.contacts[0]),):
+                for name in ("jacobian", "drift", "velocity"):
+                    x, y = getattr(a, name), getattr(b, name)
+                    assert x.shape == y.shape
+                    assert np.abs(x - y).max() < 1e-12 * (1.0 + np.abs(y).max()), name
+            other = cop + np.array([0.03, -0.01])
+            moved = cm.contact_at(other, flat)
+            want = ref.evaluate(q, v, {side: other}, flat=(side,) if flat else ()).contacts[0]
+            for name in ("jacobian", "drift", "velocity"):
+                x, y = getattr(moved, name), getattr(want, name)
+                assert np.abs(x - y).max() < 1e-12 * (1.0 + np.abs(y).max()), name
+
+
+def test_reference_floats_validates_like_reference_arrays():
+    from slipctl.control.stance import reference_floats
+
+    good = {"pos": np.array([0.1, 1.0]), "vel": np.array([1.2, 0.0]), "acc": [0.5, -9.0]}
+    assert reference_floats(good) == [0.1, 1.0, 1.2, 0.0, 0.5, -9.0]
+
+    class Sample:
+        pos = np.array([0.1, 1.0])
+        vel = np.array([1.2, np.nan])
+        acc = np.array([0.5, -9.0])
+
+    with pytest.raises(ParameterError, match="reference.vel"):
+        reference_floats(Sample())
+    Sample.vel = np.array([1.2, 0.0, 0.0])
+    with pytest.raises(ParameterError, match="reference.vel"):
+        reference_floats(Sample())
+    Sample.vel = np.array([1e308, 1e308])  # finite: the overflow of a quick sum must not raise
+    with np.errstate(over="ignore"):
+        assert reference_floats(Sample())[2:4] == [1e308, 1e308]

@@ -199,6 +199,42 @@ class ControlModel:
         self.nv = self.model.nv
         self._zero_v = np.zeros(self.nv)
         self._keep_cache: dict[tuple[int, ...], np.ndarray] = {}
+        # Lower triangle of M as flat indices into M and into Mᵀ (computeAllTerms fills the
+        # upper triangle only).
+        lo_i, lo_j = np.tril_indices(self.nv, -1)
+        self._tril_flat = lo_i * self.nv + lo_j
+        self._triu_flat = lo_j * self.nv + lo_i
+        # Per stance side: (locked, keep, midfoot index or None).
+        self._stance_index = {}
+        for side in SIDES:
+            locked = self.locked_for((side,))
+            keep = np.array([i for i in range(self.nv) if i not in locked], dtype=int)
+            self._keep_cache[locked] = keep
+            self._stance_index[side] = (locked, keep, locked[0] if locked else None)
+        self._stance_frame: tuple | None = None
+        self._foot_frame = {s: self.layout.legs[s].foot_frame for s in SIDES}
+        self._omega_y = {s: self._omega_terms(self._foot_frame[s]) for s in SIDES}
+        # Row selectors of a 6-D frame Jacobian (entry [:, 4] set per call to the lever).
+        self._point_rows_pin = np.zeros((2, 6))
+        self._point_rows_pin[0, 0] = self._point_rows_pin[1, 2] = 1.0
+        self._point_rows_flat = np.zeros((3, 6))
+        self._point_rows_flat[0, 0] = self._point_rows_flat[1, 2] = 1.0
+        self._point_rows_flat[2, 4] = 1.0
+
+    def _omega_terms(self, fid: int) -> list[tuple[int, float]] | None:
+        """``[(v index, ±1)]`` with ``ω_y = Σ ±v_i`` of a frame's body (planar chain: every
+        revolute axis is ±y, so the Jacobian's ω_y row is constant); ``None`` if the row is
+        not made of ±1 and 0 (then the Jacobian row is used)."""
+        data = self.model.createData()
+        row = pin.computeFrameJacobian(self.model, data, pin.neutral(self.model), fid, _LWA)[4]
+        terms = []
+        for i, s in enumerate(row.tolist()):
+            if abs(s) < 1e-12:
+                continue
+            if abs(abs(s) - 1.0) > 1e-12:
+                return None
+            terms.append((i, 1.0 if s > 0 else -1.0))
+        return terms
 
     def locked_for(self, stance_sides: Sequence[str]) -> tuple[int, ...]:
         """Midfoot velocity indices locked when ``stance_sides`` are on the ground."""
@@ -272,6 +308,78 @@ class ControlModel:
             keep = np.array([i for i in range(self.nv) if i not in locked], dtype=int)
             self._keep_cache[locked] = keep
         return ControlModelTerms(q, vc, M, h, tuple(terms), locked, keep)
+
+    def evaluate_stance(
+        self, q: np.ndarray, v: np.ndarray, side: str, cop: np.ndarray, flat: bool = False
+    ) -> ControlModelTerms:
+        """:meth:`evaluate` for one stance foot, in one Pinocchio pass (the controller tick).
+
+        ``computeAllTerms`` gives ``M`` (upper triangle, mirrored here), ``h``, the joint
+        Jacobians and the joint accelerations at ``a = 0``, so the frame's classical
+        acceleration is the drift ``J̇ v``. Equal to ``evaluate(q, v, {side: cop}, (side,) if
+        flat else ())`` up to rounding (checked in ``tests/test_stance.py``). The stance
+        frame's kinematics are kept, so :meth:`contact_at` can move the pin without another
+        Pinocchio pass.
+
+        Args:
+            q: Multibody configuration ``(nq,)`` [m, rad] (not validated: a controller tick).
+            v: Multibody velocity ``(nv,)`` [m/s, rad/s]; the stance midfoot velocity is
+                replaced by 0.
+            side: Stance side.
+            cop: Pin position ``(x, z)`` in the world [m].
+            flat: Add the foot's rotation row.
+
+        Returns:
+            :class:`ControlModelTerms` with one contact.
+        """
+        model, data = self.model, self.data
+        locked, keep, mid = self._stance_index[side]
+        vc = v.copy()
+        if mid is not None:
+            vc[mid] = 0.0
+        pin.computeAllTerms(model, data, q, vc)
+        M = data.M.copy()
+        Mf = M.reshape(-1)
+        Mf[self._tril_flat] = Mf[self._triu_flat]
+        h = data.nle.copy()
+        fid = self._foot_frame[side]
+        J6 = pin.getFrameJacobian(model, data, fid, _LWA)  # also updates data.oMf[fid]
+        px, _, pz = data.oMf[fid].translation.tolist()
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector.tolist()
+        omega = self._omega_y[side]
+        if omega is None:
+            w = float(J6[4] @ vc)
+        else:  # ω_y: the signed sum of the joint rates from the base to the foot
+            vl = vc.tolist()
+            w = 0.0
+            for i, s in omega:
+                w += s * vl[i]
+        self._stance_frame = (side, J6, px, pz, acc, w, vc)
+        contact = self.contact_at(cop, flat)
+        return ControlModelTerms(q, vc, M, h, (contact,), locked, keep)
+
+    def contact_at(self, cop: np.ndarray, flat: bool = False) -> PointContactTerms:
+        """Contact terms of the last :meth:`evaluate_stance` foot pinned at ``cop`` instead.
+
+        Args:
+            cop: Pin position ``(x, z)`` in the world [m].
+            flat: Add the foot's rotation row.
+        """
+        side, J6, px, pz, acc, w, vc = self._stance_frame
+        lx, _, lz, _, alpha, _ = acc
+        cop = np.asarray(cop, dtype=float)
+        cx, cz = cop.tolist()
+        rx, rz = cx - px, cz - pz
+        # Material point at r from the frame origin: v_p = v_f + ω × r, planar (ω along y):
+        # rows (x, z[, ω_y]) of the frame Jacobian, J_x + r_z J_ωy and J_z − r_x J_ωy.
+        P = self._point_rows_flat if flat else self._point_rows_pin
+        P[0, 4] = rz
+        P[1, 4] = -rx
+        J = P @ J6
+        # Classical acceleration at a = 0: a_p = a_f + α × r + ω × (ω × r).
+        dx, dz = lx + alpha * rz - w * w * rx, lz - alpha * rx - w * w * rz
+        drift = np.array((dx, dz, alpha) if flat else (dx, dz))
+        return PointContactTerms(side, cop, J, drift, J @ vc, flat)
 
     def forward(
         self,
@@ -374,8 +482,23 @@ class FeedbackLinearization:
             K[nv + nc + i, j] = 1.0
         for i, j in enumerate(prescribed):
             K[nv + nc + nl + i, j] = 1.0
-        self._template = K
+        self._template = np.asfortranarray(K)
+        # Work matrix in LAPACK's layout: the fixed entries stay, the blocks of M and J are
+        # rewritten every tick, and dgesv factors a copy of it.
+        self._K = self._template.copy(order="F")
         self._lam = slice(nv + nu + nl, n)
+        self._zero_locks = np.zeros(nl)
+
+    def _assemble(self, K, M, h, J, rhs_contact, tau_known, prescribed_values):
+        """Write the blocks of ``M`` and ``J`` into ``K`` (its other entries are the fixed
+        ones of the template) and build a new right-hand side."""
+        nv, nc = self.nv, self.nc
+        K[:nv, :nv] = M
+        if nc:
+            np.negative(J.T, out=K[:nv, self._lam])
+            K[nv : nv + nc, :nv] = J
+        rhs = np.concatenate((tau_known - h, rhs_contact, self._zero_locks, prescribed_values))
+        return K, rhs
 
     def solve(
         self,
@@ -400,23 +523,19 @@ class FeedbackLinearization:
             SlipctlError: (``NoSolutionFound``) if the system is singular (e.g. a straight
                 knee with the pin under the hip).
         """
-        nv, nc = self.nv, self.nc
-        K = self._template.copy()
-        K[:nv, :nv] = M
-        if nc:
-            K[:nv, self._lam] = -J.T
-            K[nv : nv + nc, :nv] = J
-        rhs = np.zeros(self.n)
-        rhs[:nv] = tau_known - h
-        rhs[nv : nv + nc] = rhs_contact
-        rhs[nv + nc + self.nl :] = prescribed_values
-        _, _, x, info = self._dgesv(K, rhs, overwrite_a=1, overwrite_b=1)
-        if info != 0 or not math.isfinite(x.sum()):
+        K, rhs = self._assemble(self._K, M, h, J, rhs_contact, tau_known, prescribed_values)
+        _, _, x, info = self._dgesv(K, rhs, overwrite_a=0, overwrite_b=1)
+        if info != 0 or not math.isfinite(x.dot(x)):
             from ..errors import NoSolutionFound
 
+            K, rhs = (
+                K.copy(),
+                self._assemble(K, M, h, J, rhs_contact, tau_known, prescribed_values)[1],
+            )
             raise NoSolutionFound(
                 "feedback-linearization system is singular",
                 problem=(K, rhs),
                 status=f"dgesv info {info}",
             )
+        nv = self.nv
         return x[:nv], x[nv : nv + self.nu], x[self._lam]

@@ -28,9 +28,10 @@ import numpy as np
 from .._validate import require_array, require_choice, require_finite, require_positive
 from ..errors import ParameterError
 from .control_model import SIDES, ControlModel, ControlModelTerms, FeedbackLinearization
-from .targets import TorsoGains, TorsoTargets, compute_torso_targets
+from .targets import TorsoGains, TorsoTargets, torso_targets_from_floats
 
 PassiveTorque = Callable[[np.ndarray, np.ndarray], np.ndarray]
+_ABSENT = object()
 FOOT_MODELS = ("pin", "flat")
 
 
@@ -113,14 +114,41 @@ def reference_arrays(reference: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray
     )
 
 
+def reference_floats(reference: Any) -> list[float]:
+    """``[x, z, ẋ, ż, ẍ, z̈]`` of a reference sample as Python floats [m, m/s, m/s²]
+    (:func:`reference_arrays`, validated the same way; quicker for float arrays)."""
+    try:
+        p, v, a = reference.pos, reference.vel, reference.acc
+    except AttributeError:
+        p = v = a = None
+    if (
+        type(p) is np.ndarray
+        and type(v) is np.ndarray
+        and type(a) is np.ndarray
+        and p.shape == v.shape == a.shape == (2,)
+        and p.dtype == v.dtype == a.dtype == np.float64
+    ):
+        out = p.tolist() + v.tolist() + a.tolist()
+        total = out[0] + out[1] + out[2] + out[3] + out[4] + out[5]
+        if math.isfinite(total):  # (a finite sum may overflow: then the full check decides)
+            return out
+    pos, vel, acc = reference_arrays(reference)
+    return pos.tolist() + vel.tolist() + acc.tolist()
+
+
 def fast_vector(name: str, value: Any, n: int, unit: str = "") -> np.ndarray:
     """``value`` as a finite float vector of length ``n`` (cheap check for controller ticks).
 
     Raises:
         ParameterError: naming ``name`` if the shape is wrong or a value is not finite.
     """
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,) or not math.isfinite(arr.sum()):
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return require_array(name, value, (n,), unit)  # raises with the standard message
+    # x·x is finite iff every entry is (or, above ~1e154, it overflowed: then the full check
+    # decides); one BLAS call
+    if arr.shape != (n,) or not math.isfinite(arr.dot(arr)):
         return require_array(name, value, (n,), unit)  # raises with the standard message
     return arr
 
@@ -130,9 +158,14 @@ def contact_of(contacts: Any, side: str) -> Any:
     attribute per side); ``None`` if absent."""
     if contacts is None:
         return None
+    if isinstance(contacts, dict):
+        return contacts.get(side)
+    found = getattr(contacts, side, _ABSENT)  # the simulator's FootContacts: an attribute
+    if found is not _ABSENT:
+        return found
     if isinstance(contacts, Mapping):
         return contacts.get(side)
-    return getattr(contacts, side, None)
+    return None
 
 
 def measured_cop(contact: Any) -> np.ndarray | None:
@@ -145,7 +178,9 @@ def measured_cop(contact: Any) -> np.ndarray | None:
         in_contact = contact.get("in_contact", True)
     if in_contact is False:
         return None
-    cop = contact["cop"] if isinstance(contact, Mapping) else getattr(contact, "cop", None)
+    cop = getattr(contact, "cop", None)
+    if cop is None and isinstance(contact, Mapping):
+        cop = contact["cop"]
     if cop is None:
         return None
     cop = np.asarray(cop, dtype=float)
@@ -187,9 +222,12 @@ def default_passive_torque(robot: Any) -> PassiveTorque | None:
         k = float(k)
         nv = int(robot.model.nv)
 
+        idx_list = idx.tolist()
+
         def passive(q: np.ndarray, v: np.ndarray) -> np.ndarray:
             out = np.zeros(nv)
-            out[idx] = -k * (q[idx] - q0) - c * v[idx]
+            for i in idx_list:  # plain floats: the same IEEE operations as array maths
+                out[i] = -k * (float(q[i]) - q0) - c * float(v[i])
             return out
 
         return passive
@@ -291,6 +329,13 @@ class StanceController:
         self._zero_nv = np.zeros(self.nv)
         self._zero2 = np.zeros(2)
         self._systems: dict = {}
+        self._nq = int(model.nq)
+        self._limits_list = self.limits.tolist()
+        self._swing_act = {
+            s: np.asarray(self.layout.legs["right" if s == "left" else "left"].actuated_v)
+            for s in SIDES
+        }
+        self._swing_act_list = {s: a.tolist() for s, a in self._swing_act.items()}
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
         cop = measured_cop(contact_of(contacts, side))
@@ -348,16 +393,22 @@ class StanceController:
             if stance_side is None
             else require_choice("stance_side", stance_side, SIDES)
         )
-        q = fast_vector("q", q, self.control_model.model.nq, "m, rad")
+        q = fast_vector("q", q, self._nq, "m, rad")
         v = fast_vector("v", v, self.nv, "m/s, rad/s")
         swing_tau = swing_acc = None
         if isinstance(swing_command, SwingCommand):
             swing_tau, swing_acc = swing_command.tau, swing_command.acc
         elif swing_command is not None:
             swing_tau = fast_vector("swing_command.tau", swing_command, 3, "N·m")
-        pos, vel, acc = reference_arrays(reference)
-        targets = compute_torso_targets(
-            q[:3], v[:3], pos, vel, acc, self.gains, self.pitch_reference, check=False
+        ref = reference_floats(reference)
+        targets = torso_targets_from_floats(
+            q[:3].tolist(),
+            v[:3].tolist(),
+            ref[0:2],
+            ref[2:4],
+            ref[4:6],
+            self.gains,
+            self.pitch_reference,
         )
         cop, fallback = self._cop(contacts, side, q)
         a_pin = (
@@ -372,17 +423,17 @@ class StanceController:
             passive = np.asarray(self.passive_torque(q, v), dtype=float)
         tau_known = passive.copy()
         mode = "acc" if swing_acc is not None else "tau"
+        swing_act = self._swing_act[side]
         if mode == "acc":
             prescribed_val = np.concatenate((targets.acc, swing_acc))
-        elif swing_tau is not None:
-            prescribed_val = targets.acc
-            swing_act = list(self.layout.legs["right" if side == "left" else "left"].actuated_v)
-            tau_known[swing_act] += swing_tau
         else:
             prescribed_val = targets.acc
+            if swing_tau is not None:
+                for i, t_sw in zip(self._swing_act_list[side], swing_tau.tolist(), strict=True):
+                    tau_known[i] += t_sw
         status = "cop_fallback" if fallback else "ok"
         flat = self.foot_model == "flat"
-        terms = cm.evaluate(q, v, {side: cop}, flat=(side,) if flat else ())
+        terms = cm.evaluate_stance(q, v, side, cop, flat)
         a, tau, lam = self._solve(terms, side, mode, a_pin, tau_known, prescribed_val)
         cop_pred = cop
         if flat:
@@ -392,7 +443,8 @@ class StanceController:
             x_pred = cop[0] - lam[2] / fz if fz > 0 else -np.inf
             if not lo <= x_pred <= hi:
                 edge = np.array([lo if x_pred < lo else hi, cop[1]])
-                terms = cm.evaluate(q, v, {side: edge})
+                # same kinematics, the pin moved to the support edge (no new Pinocchio pass)
+                terms = terms._replace(contacts=(cm.contact_at(edge),))
                 a, tau, lam = self._solve(terms, side, mode, a_pin, tau_known, prescribed_val)
                 cop_pred = edge
                 status = "rolling" if status == "ok" else status
@@ -401,7 +453,9 @@ class StanceController:
         self.last_terms = terms
         if mode == "tau" and swing_tau is not None:
             tau[swing_act] = swing_tau
-        if self.clip_torques and (np.abs(tau) - self.limits).max() > 0.0:
+        if self.clip_torques and any(
+            t > lim or t < -lim for t, lim in zip(tau.tolist(), self._limits_list, strict=True)
+        ):
             status = "torque_clipped"
             tau = np.clip(tau, -self.limits, self.limits)
             a, lam = cm.forward(terms, tau + passive, {side: a_pin})
@@ -432,10 +486,12 @@ class StanceController:
         c = terms.contacts[0]
         fl, unknown_tau, _ = self._system(side, mode, terms.locked, c.jacobian.shape[0])
         rhs = -c.drift
-        rhs[:2] += a_pin
+        if a_pin is not self._zero2:
+            rhs[:2] += a_pin
         a, tau_u, lam = fl.solve(terms.M, terms.h, c.jacobian, rhs, tau_known, prescribed_val)
         tau = np.zeros(self.nv)
-        tau[unknown_tau] = tau_u
+        for i, t in zip(unknown_tau, tau_u.tolist(), strict=True):
+            tau[i] = t
         return a, tau, lam
 
     def _system(

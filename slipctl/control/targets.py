@@ -21,6 +21,7 @@ The paper's ``y`` (up) is world ``z`` here, and its torso angle ``θ`` (from the
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -161,20 +162,60 @@ def compute_torso_targets(
         reference_acc = require_array("reference_acc", reference_acc, (2,), "m/s^2")
         pitch_reference = require_finite("pitch_reference", pitch_reference, "rad")
         pitch_rate_reference = require_finite("pitch_rate_reference", pitch_rate_reference, "rad/s")
-    error = np.array(
-        [
-            torso_pose[0] - reference_pos[0],
-            torso_pose[1] - reference_pos[1],
-            torso_pose[2] - pitch_reference,
-        ]
+    return torso_targets_from_floats(
+        _floats(torso_pose, 3),
+        _floats(torso_velocity, 3),
+        _floats(reference_pos, 2),
+        _floats(reference_vel, 2),
+        _floats(reference_acc, 2),
+        g,
+        pitch_reference,
+        pitch_rate_reference,
     )
-    error_rate = np.array(
-        [
-            torso_velocity[0] - reference_vel[0],
-            torso_velocity[1] - reference_vel[1],
-            torso_velocity[2] - pitch_rate_reference,
-        ]
+
+
+def torso_targets_from_floats(
+    torso_pose: Sequence[float],
+    torso_velocity: Sequence[float],
+    reference_pos: Sequence[float],
+    reference_vel: Sequence[float],
+    reference_acc: Sequence[float],
+    gains: TorsoGains,
+    pitch_reference: float = 0.0,
+    pitch_rate_reference: float = 0.0,
+) -> TorsoTargets:
+    """:func:`compute_torso_targets` on plain floats, not validated (a controller tick).
+
+    The arguments are those of :func:`compute_torso_targets` as Python sequences of floats
+    (``torso_pose`` etc. may be longer: the first 3 / 2 entries are used), ``gains`` given.
+    Plain floats do the same IEEE operations as the array maths, for less overhead.
+    """
+    g = gains
+    x, z, pitch = torso_pose[0], torso_pose[1], torso_pose[2]
+    xd, zd, pitchd = torso_velocity[0], torso_velocity[1], torso_velocity[2]
+    xs, zs = reference_pos[0], reference_pos[1]
+    xsd, zsd = reference_vel[0], reference_vel[1]
+    ex, ez, ep = x - xs, z - zs, pitch - pitch_reference
+    rx, rz, rp = xd - xsd, zd - zsd, pitchd - pitch_rate_reference
+    nx = -g.kp_x * ex - g.kd_x * rx  # eqn 35
+    nz = -g.kp_z * ez - g.kd_z * rz  # eqn 36
+    npitch = -g.kp_pitch * ep - g.kd_pitch * rp  # eqn 37
+    ax, az = reference_acc[0], reference_acc[1]
+    rows = np.array(
+        (
+            (ax + nx, az + nz, 0.0 + npitch),  # eqns 32–34
+            (ax, az, 0.0),
+            (nx, nz, npitch),
+            (ex, ez, ep),
+            (rx, rz, rp),
+        ),
+        dtype=float,
     )
-    feedback = -g._kp * error - g._kd * error_rate  # eqns 35–37
-    feedforward = np.array([reference_acc[0], reference_acc[1], 0.0])
-    return TorsoTargets(feedforward + feedback, feedforward, feedback, error, error_rate)  # 32–34
+    return TorsoTargets(rows[0], rows[1], rows[2], rows[3], rows[4])
+
+
+def _floats(values, n: int) -> list[float]:
+    """The first ``n`` entries of an array or sequence as Python floats."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64:
+        return values.tolist()[:n]
+    return [float(values[i]) for i in range(n)]
