@@ -16,6 +16,14 @@ One dynamics evaluation at ``(q, v, τ)``:
 This Jacobian path is checked against ``pin.aba`` with one ``pin.Force`` per joint in the
 LOCAL frame in ``tests/test_simulator.py``; it is the cheaper of the two in Python.
 
+Steps 2-4 (and the semi-implicit Euler update) run in a small C kernel
+(:mod:`~slipctl.multibody._ckernel`, ctypes, compiled lazily with the system ``cc``) when a
+compiler is found and the ground is flat; it then forms the ``J`` rows it needs from
+``data.oMi`` after ``pin.forwardKinematics`` (the same doubles as ``data.J``, checked at
+set-up). Otherwise, or with ``SLIPCTL_NO_CKERNEL=1``, the plain-float Python path
+(:meth:`Simulator._contact_tau_py`, the same operation order) runs; both give the same
+doubles (``tests/test_simulator_speed_paths.py``). Rigid-body dynamics is ``pin.aba``'s.
+
 Integrators: ``"semi_implicit"`` Euler (``v⁺ = v + dt a``, ``q⁺ = q + dt v⁺``; ``nq == nv``
 and every joint is a 1-dof revolute/prismatic, so ``pin.integrate`` is ``q + dt v``), ``"rk4"``,
 and ``"adaptive"`` (Dormand-Prince 5(4) with error control; ``dt`` is then the initial and
@@ -56,7 +64,10 @@ _ZERO3 = (0.0, 0.0, 0.0)
 #: friction (a damper μ F_n / v_s ≈ 2400 N·s/m, 0.07 m lever, on a rear foot of ≈ 0.002 kg·m²:
 #: explicit damping needs dt < 2 I / (c r²) ≈ 3.5e-4 s). With the bristle law (default) the
 #: contact alone is stable at 5e-4; the test PD's ankle sway damping (300 N·m·s/rad) is what
-#: still diverges at 3e-4 and 5e-4, so the default stays 2e-4 (docs/multibody.md).
+#: still diverges at 3e-4 and 5e-4. The passive model alone does not allow more either: against
+#: a dt = 1e-5 reference, a 3 cm flat drop (8 BW forefoot impact) is within 1 % of the peak
+#: GRF at 2e-4 but 5.7 % off at 2.5e-4 and 10 % at 3e-4 (test_default_dt_is_accurate_for_
+#: passive_drops, docs/multibody.md "Default step"), so the default stays 2e-4 for both.
 DEFAULT_DT = 2e-4
 
 Controller = Callable[[float, np.ndarray, np.ndarray, FootContacts], np.ndarray]
@@ -683,7 +694,9 @@ class Simulator:
         ):
             # compiled path: the kernel checks finiteness and the zero base torque, evaluates,
             # and does the Euler update (the arithmetic of _step_raw)
-            np.concatenate((q, v, tau), out=self._x)
+            self._xq[:] = q
+            self._xv[:] = v
+            self._xt[:] = tau
             self._kin(self.model, self.data, q)
             self._dtab[7] = self._hb = self.dt
             if self._kcheck(self._ctx_p) < 0:
