@@ -161,3 +161,25 @@ def test_kernel_compiles_into_a_cache_keyed_by_the_source_hash(monkeypatch, tmp_
     assert lib.is_file()
     monkeypatch.setenv("SLIPCTL_NO_CKERNEL", "1")
     assert _ckernel.load() is None
+
+
+def test_copies_rebuild_the_kernel_tables(human):
+    """deepcopy/pickle give a simulator whose kernel points at its own buffers (the original
+    deleted first), with the same bristle state and the same run."""
+    import copy
+    import gc
+    import pickle
+
+    q = human.standing_configuration(height_above_ground=0.01, com_over=0.25)
+    sim = Simulator(human)
+    ref = sim.run(q, np.zeros(human.nv), 0.2)
+    z = (1e-4, 0.0, 0.0, -2e-4)
+    sim.reset_contact_state(z)
+    copies = [copy.deepcopy(sim), pickle.loads(pickle.dumps(sim))]
+    del sim
+    gc.collect()
+    for c in copies:
+        assert c.bristle_deflection == z
+        assert (c._kern is None) == (_ckernel.load() is None)
+        r = c.run(q, np.zeros(human.nv), 0.2)
+        assert np.array_equal(r.log["q"], ref.log["q"]) and r.steps == ref.steps

@@ -261,6 +261,24 @@ class Simulator:
         self._ankle = [h.frame_id(f"{s}_ankle") for s in SIDES]
         self._setup_kernel()
 
+    #: Attributes that hold raw buffer addresses or ctypes functions: rebuilt, not copied.
+    _KERNEL_ATTRS = ("_kern", "_keval", "_keuler", "_kfinish", "_kcheck", "_ctx", "_ctx_p",
+                     "_org", "_kin", "_itab", "_dtab", "_ddq", "_x", "_xq", "_xv", "_xt",
+                     "_out", "_tcb", "_J")
+
+    def __getstate__(self) -> dict:
+        """Copy/pickle support: the kernel's address table would point into the original's
+        buffers, so it is rebuilt on the copy (:meth:`__setstate__`)."""
+        st = self.__dict__.copy()
+        for k in self._KERNEL_ATTRS:
+            st.pop(k, None)
+        return st
+
+    def __setstate__(self, st: dict) -> None:
+        self.__dict__.update(st)
+        self._J = self.data.J
+        self._setup_kernel()
+
     def _setup_kernel(self) -> None:
         """Tables of the compiled evaluation (:mod:`._ckernel`); ``_kern`` None = pure Python.
 
@@ -268,6 +286,7 @@ class Simulator:
         ``SLIPCTL_NO_CKERNEL`` unset.
         """
         m, nv, n = self.model, self.model.nv, len(self._geom)
+        self._kin = pin.computeJointJacobians
         self._x = np.zeros(3 * nv)  # q, v, tau the kernel reads (and Euler updates)
         self._xq, self._xv, self._xt = self._x[:nv], self._x[nv : 2 * nv], self._x[2 * nv :]
         self._out = np.zeros(nv)  # generalised force passed to pin.aba
