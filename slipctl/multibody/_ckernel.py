@@ -37,8 +37,10 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -274,14 +276,18 @@ _tried = False
 
 
 def source_hash() -> str:
-    """SHA-256 (first 16 hex digits) of the C source and compiler flags."""
-    return hashlib.sha256((_SOURCE + " ".join(_FLAGS)).encode()).hexdigest()[:16]
+    """SHA-256 (first 16 hex digits) of the C source, the compiler flags and the platform."""
+    key = " ".join((_SOURCE, *_FLAGS, sys.platform, platform.machine()))
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
 def _cache_dir() -> Path:
-    root = os.environ.get("SLIPCTL_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "slipctl"
-    )
+    root = os.environ.get("SLIPCTL_CACHE_DIR")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache")
+        if base.startswith("~"):  # no home directory
+            base = tempfile.gettempdir()
+        root = os.path.join(base, "slipctl")
     return Path(root) / "ckernel" / source_hash()
 
 
