@@ -1,10 +1,13 @@
 """ASLIP and torque-sharing speed. Goal: one torque-sharing QP solve of the ASLIP's size
 (4 unknowns, 3 task rows + 1 sharing row, 2 contacts -> 6 friction/unilateral rows, 2
-bounded hip torques) <= 20 us median. Each figure has a baseline measured in the same run:
-the QP solves against ``numpy.linalg.solve`` of the same 4x4 system (eqns 27-31, the
-closed form), the ASLIP simulation against the bipedal SLIP's (same gait, same number of
-steps). Wall and CPU (process) times, median and p99, on a shared 2-core box: compare
-the ratios."""
+bounded hip torques) <= 20 us median, measured the way a user calls it (the public
+``TorqueSharingQP.solve``, right-hand side changing every call). Each figure has a baseline
+measured in the same run: the QP solves against ``numpy.linalg.solve`` of the same 4x4 system
+(eqns 27-31, the closed form), the ASLIP simulation against the bipedal SLIP's (same gait, same
+number of steps). Reported separately: the numpy path of the same solve (``use_kernel=False``,
+what runs without a C compiler), the forced proxsuite path, and proxsuite's own
+``update`` + ``solve`` alone (warm start, the portable build). Wall and CPU (process) times,
+median and p99, on a shared 2-core box: compare the ratios."""
 
 from __future__ import annotations
 
@@ -70,8 +73,8 @@ def benchmarks(quick: bool) -> list[Entry]:
         k[0] += 1
         return np.linalg.solve(K, rhss[k[0] % 64])
 
-    def make(fast):
-        return build_torque_sharing(
+    def make(fast, kernel=True):
+        qp = build_torque_sharing(
             4,
             3,
             sharing_pairs=[(0, 1)],
@@ -82,49 +85,83 @@ def benchmarks(quick: bool) -> list[Entry]:
             upper=[300, 300, 0, 0],
             fast_path=fast,
         )
+        qp.use_kernel = kernel
+        return qp
 
-    qp_fast, qp_prox = make(True), make(False)
+    qp_fast, qp_numpy, qp_prox = make(True), make(True, kernel=False), make(False)
 
-    def solve_fast():
+    def solve_with(qp):
+        def run():
+            k[0] += 1
+            return qp.solve(B, bs[k[0] % 64], sharing_weights=w, contact_map=S)
+
+        return run
+
+    # min effort with an active friction row (active-set iterations from the previous tick's set)
+    def make_me(kernel=True):
+        qp = build_torque_sharing(
+            4, 3, sharing="min_effort", n_contacts=2, effort_weights=[1, 1, 0.01, 0.01]
+        )
+        qp.use_kernel = kernel
+        u0 = qp.solve(B, b, contact_map=S, mu=10.0).u
+        f0 = S @ u0
+        mu_active = 0.9 * float(np.max(np.abs(f0[0::2]) / f0[1::2]))
+        r = qp.solve(B, b, contact_map=S, mu=mu_active)
+        assert r.active_set, r
+        return qp
+
+    qp_me, qp_me_numpy = make_me(), make_me(kernel=False)
+
+    def solve_me_with(qp):
+        def run():
+            k[0] += 1
+            return qp.solve(B, bs[k[0] % 64], contact_map=S)
+
+        return run
+
+    # proxsuite alone: the forced path's dense QP object (built at its first solve), warm
+    # started; per call only the right-hand side changes (update + solve, no checks)
+    qp_prox.solve(B, b, sharing_weights=w, contact_map=S)
+    prox = qp_prox._qp
+    norms = np.sqrt(np.einsum("ij,ij->i", B, B))
+    bns = [np.r_[bb / norms, 0.0] for bb in bs]
+
+    def prox_alone():
         k[0] += 1
-        return qp_fast.solve(B, bs[k[0] % 64], sharing_weights=w, contact_map=S)
-
-    def solve_prox():
-        k[0] += 1
-        return qp_prox.solve(B, bs[k[0] % 64], sharing_weights=w, contact_map=S)
-
-    # min effort with an active friction row: always through proxsuite (+ polish)
-    qp_me = build_torque_sharing(
-        4, 3, sharing="min_effort", n_contacts=2, effort_weights=[1, 1, 0.01, 0.01]
-    )
-    u0 = qp_me.solve(B, b, contact_map=S, mu=10.0).u
-    f0 = S @ u0
-    mu_active = 0.9 * float(np.max(np.abs(f0[0::2]) / f0[1::2]))
-    r = qp_me.solve(B, b, contact_map=S, mu=mu_active)
-    assert r.active_set, r
-
-    def solve_me():
-        k[0] += 1
-        return qp_me.solve(B, bs[k[0] % 64], contact_map=S)
+        prox.update(b=bns[k[0] % 64], update_preconditioner=False)
+        prox.solve()
+        return prox.results.x
 
     st_cf = _stats(closed_form, repeat)
-    st_fast = _stats(solve_fast, repeat)
-    st_prox = _stats(solve_prox, repeat)
-    st_me = _stats(solve_me, repeat)
+    st_fast = _stats(solve_with(qp_fast), repeat)
+    st_numpy = _stats(solve_with(qp_numpy), repeat)
+    st_prox = _stats(solve_with(qp_prox), repeat)
+    st_prox_alone = _stats(prox_alone, repeat)
+    st_me = _stats(solve_me_with(qp_me), repeat)
+    st_me_numpy = _stats(solve_me_with(qp_me_numpy), repeat)
     st_cf2 = _stats(closed_form, repeat)  # re-measured: load drifts
     st_cf = {key: min(st_cf[key], st_cf2[key]) for key in st_cf}
     us = 1e6
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    kernel = "compiled kernel" if qp_fast._kern is not None else "numpy (no C compiler)"
+    path = qp_fast.solve(B, bs[1], sharing_weights=w, contact_map=S).solver
     me_path = qp_me.solve(B, bs[1], contact_map=S).solver
     out = []
     for name, st, note in (
-        ("default path (KKT)", st_fast, "goal <= 20 us; ratio = QP / closed form"),
+        (
+            "default path",
+            st_fast,
+            f"goal <= 20 us; {kernel}, solver {path!r}; ratio = QP / closed form",
+        ),
+        ("default path, numpy (use_kernel=False)", st_numpy, "the path without a C compiler"),
         ("forced proxsuite (warm)", st_prox, "proxsuite + polish + checks"),
+        ("proxsuite update+solve alone (warm)", st_prox_alone, "the solver call, no checks"),
         (
             "min_effort, friction row active",
             st_me,
-            f"inequality active; path after the first tick: {me_path}",
+            f"inequality active; {kernel}, solver {me_path!r}",
         ),
+        ("min_effort, friction row active, numpy", st_me_numpy, "use_kernel=False"),
     ):
         for clock in ("wall", "CPU"):
             for q in ("median", "p99"):

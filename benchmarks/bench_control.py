@@ -103,18 +103,25 @@ def benchmarks(quick: bool) -> list[Entry]:
 
         out += _entries(f"single-stance tick, {foot} foot", tick, n, aba, note)
     c2 = sim.contacts(q2, v2)
-    for sharing in ("proportional", "min_effort"):
+    ds_note = "goal median <= 100 us incl. the torque-sharing QP (~30 x aba on the reference box)"
+    for sharing, kernel in (("proportional", True), ("min_effort", True), ("proportional", False)):
         ctrl = DoubleStanceController(human, sharing, gains=gains, foot_model="flat")
-        first = ctrl.compute(0.0, q2, v2, ref2, c2)
+        first = ctrl.compute(0.0, q2, v2, ref2, c2)  # builds the QP of this contact layout
+        if not kernel:  # the QP's numpy path (what runs without a C compiler)
+            for qps in ctrl._qp_cache.values():
+                for qp in qps:
+                    if qp is not None:
+                        qp.use_kernel = False
         second = ctrl.compute(0.0, q2, v2, ref2, c2)
 
         def tick(ctrl=ctrl):
             return ctrl.compute(0.0, q2, v2, ref2, c2)
 
+        used = any(q.use_kernel and q._kern for qps in ctrl._qp_cache.values() for q in qps if q)
+        how = "compiled QP kernel" if used else "numpy QP path"
         path = f"first tick {first.qp.solver}, then {second.qp.solver}; status {first.status}"
-        out += _entries(
-            f"double-stance tick, {sharing}", tick, n, aba, f"incl. the torque-sharing QP ({path})"
-        )
+        name = f"double-stance tick, {sharing}" + ("" if kernel else ", numpy QP")
+        out += _entries(name, tick, n, aba, f"{ds_note}; {how} ({path})")
     return out
 
 

@@ -504,7 +504,8 @@ class DoubleStanceController:
         """
         model, data = self._model, self._data
         vc = np.array(v, dtype=float)
-        vc[self._locked_v] = 0.0
+        for i in self._locked_v:
+            vc[i] = 0.0
         M = pin.crba(model, data, q)
         h = pin.nonLinearEffects(model, data, q, vc)
         pin.forwardKinematics(model, data, q, vc, self._zero_nv)
@@ -829,7 +830,10 @@ class DoubleStanceController:
                 fz = fz_h + fz_m
                 contact_force[s] = np.array((ul[hx] + ul[mx], fz))
                 if fz > 0:  # predicted COP: normal-force-weighted pad points
-                    cops[s] = (fz_h * pads[s][0] + fz_m * pads[s][1]) / fz
+                    (hx_, hz_), (mx_, mz_) = pads[s].tolist()
+                    cops[s] = np.array(
+                        ((fz_h * hx_ + fz_m * mx_) / fz, (fz_h * hz_ + fz_m * mz_) / fz)
+                    )
                 hip[s] = np.array((ul[idx["force"][0]], ul[idx["force"][1]], ul[idx["tau"][0]]))
         else:
             a = a0 + B @ u[:10]

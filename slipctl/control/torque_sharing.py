@@ -544,6 +544,16 @@ class _KernelState:
         self.labels: dict[bytes, tuple[str, ...]] = {}
 
 
+_PROXQP: list = []  # proxsuite's proxqp module, imported at the first proxsuite solve
+
+
+def _load_proxqp():
+    from .._proxsuite import proxqp
+
+    _PROXQP.append(proxqp())
+    return _PROXQP[0]
+
+
 class TorqueSharingProblem(NamedTuple):
     """The QP as handed to the solver (normalised rows), for inspection and error reports.
 
@@ -1289,9 +1299,7 @@ class TorqueSharingQP:
         return out
 
     def _proxsuite_attempt(self, pb: TorqueSharingProblem, cold: bool):
-        from .._proxsuite import proxqp as _proxqp
-
-        proxqp = _proxqp()
+        proxqp = _PROXQP[0] if _PROXQP else _load_proxqp()
 
         n_eq = pb.A.shape[0]
         A = pb.A if n_eq else None
@@ -1391,11 +1399,31 @@ class TorqueSharingQP:
         tol = self.feasibility_tol
         lo_n, hi_n = self._lo_n, self._hi_n
         idx = act
+        last = None  # row added at the previous iteration
+        yprev: dict[int, float] = {}  # |multiplier| of each working row at the last iterate
+        ne = self.n_eq
         for _ in range(_MAX_SWAPS):
             sol = self._range_space(idx, side)
             if sol is None:
                 return None
+            if isinstance(sol, int):
+                # Working row of C number sol depends on the rows before it (a degenerate
+                # vertex): as in the compiled kernel, the row added last replaces the working
+                # row with the smallest multiplier, else the dependent row leaves.
+                if sol < ne:
+                    return None
+                out = work[sol - ne]
+                if last is not None:
+                    others = [r for r in work if r != last]
+                    if not others:
+                        return None
+                    out = min(others, key=lambda r: yprev.get(r, 0.0))
+                work.remove(out)
+                idx = np.array(work, dtype=int)
+                last = None
+                continue
             x, ya, ytol = sol
+            yprev = {r: abs(yk) for r, yk in zip(work, ya, strict=True)}
             worst, drop = ytol, None
             for r, yk in zip(work, ya, strict=True):
                 bad = -yk if side_l[r] else yk  # λ = −y: an active lower row needs λ <= 0
@@ -1404,6 +1432,7 @@ class TorqueSharingQP:
             if drop is not None:
                 work.remove(drop)
                 idx = np.array(work, dtype=int)
+                last = None
                 continue
             cu = self._C @ x
             viol = np.maximum(lo_n - cu, cu - hi_n)
@@ -1417,8 +1446,8 @@ class TorqueSharingQP:
                 side[r] = lo_side
                 side_l[r] = lo_side
                 idx = np.array(work, dtype=int)
+                last = r
                 continue
-            ne = self.n_eq
             if ne and _absmax(self._Aa[:ne] @ x - self._ba[:ne]) > tol:
                 return None
             self._warm_set = (idx, side)
@@ -1431,7 +1460,8 @@ class TorqueSharingQP:
         ``H = diag(W)``, ``g = 0``, by the range-space method: ``(A_a W⁻¹ A_aᵀ) y = b_a``,
         ``u = W⁻¹ A_aᵀ y`` (Cholesky, one refinement step); the multipliers of
         ``H u + A_aᵀ λ = 0`` are ``λ = −y``. Returns ``(u, y of the C rows (list), sign
-        tolerance)``, ``None`` if the rows are dependent or the point is not finite.
+        tolerance)``; the index of the first dependent working row (an int) if the rows are
+        dependent, ``None`` if the point is not finite.
 
         The working rows live in ``self._Aa`` (equalities first, written in place by
         :meth:`_assemble`); the rows of C are copied there only when the working set or C
@@ -1449,7 +1479,7 @@ class TorqueSharingQP:
         AW = Aa * self._W_inv
         c, y, info = _POSV(AW @ Aa.T, ba)
         if info != 0:
-            return None  # dependent rows
+            return int(info) - 1 if info > 0 else None  # the first dependent row
         x = y @ AW
         dy, _ = _POTRS(c, ba - Aa @ x)
         y += dy
