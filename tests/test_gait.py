@@ -41,7 +41,10 @@ def test_smooth_short_walk_runs_and_reports():
     assert set(m["peak_joint_torque_nm"]) == {
         f"{s}_{j}" for s in ("left", "right") for j in ("hip", "knee", "ankle")
     }
-    assert res.log.events and res.log.events[0]["kind"] == "touchdown"
+    # the schedule's first transition is the swing foot's touchdown (other events, e.g. a
+    # recorded QP relaxation, may come earlier)
+    sched = [e for e in res.log.events if e["kind"] in ("touchdown", "liftoff")]
+    assert sched and sched[0]["kind"] == "touchdown"
     assert m["real_time_factor"] > 0
 
 

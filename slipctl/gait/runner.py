@@ -35,10 +35,13 @@ from .schedule import SIDES, GaitSchedule, ScheduleParameters
 
 CONTROLLERS = ("smooth", "paper")
 
-#: Simulator step for walking [s]. The simulator's default (2e-4 s) is stable for standing,
-#: but with a whole body weight on one pad its regularised heel friction (a damper
-#: c = μ F_n / v_s) rings at 2e-4 s in these walks; 1e-4 s does not (measured, docs/walking.md).
-WALK_SIM_DT = 1e-4
+#: Simulator step for walking with the ``smooth`` controller [s]. With the bristle friction
+#: (the simulator's default) 2e-4 s gives the same 20-step figures as 1e-4 s to within
+#: 0.1 mm RMS (docs/walking.md, "Simulator step"); the first, regularised friction rang at 2e-4 s.
+WALK_SIM_DT = 2e-4
+#: Simulator step per controller [s]: the paper's controller runs at every simulator step of
+#: 1e-4 s (``CONTROL_DT["paper"]``), so its walks keep that step.
+SIM_DT = {"smooth": WALK_SIM_DT, "paper": 1e-4}
 #: Controller period per controller [s]: the whole-body QP runs at 1 kHz (zero-order hold);
 #: the paper's feedback-linearizing stance controller, with the paper's stiff gains, needs
 #: every simulator step (at 1 kHz it chatters between the torque limits).
@@ -204,7 +207,7 @@ def walk(
         controller: ``"smooth"`` (default) or ``"paper"``.
         height: Body height [m] (regenerates the model and scales the SLIP).
         mass: Body mass [kg].
-        sim_dt: Simulator step [s] (default :data:`WALK_SIM_DT`).
+        sim_dt: Simulator step [s] (default :data:`SIM_DT` of the controller).
         control_dt: Controller period [s] (zero-order hold), a multiple of ``sim_dt``
             (default :data:`CONTROL_DT` of the controller).
         params: Controller settings (:class:`~slipctl.gait.smooth.SmoothParameters` or
@@ -233,7 +236,9 @@ def walk(
     controller = require_choice("controller", controller, CONTROLLERS)
     height = require_range("height", height, 1.4, 2.1, "m")
     mass = require_range("mass", mass, 40.0, 130.0, "kg")
-    sim_dt = WALK_SIM_DT if sim_dt is None else require_range("sim_dt", sim_dt, 1e-5, 2e-3, "s")
+    if sim_dt is None:
+        sim_dt = SIM_DT[controller]
+    sim_dt = require_range("sim_dt", sim_dt, 1e-5, 2e-3, "s")
     if control_dt is None:
         control_dt = CONTROL_DT[controller]
     control_dt = require_range("control_dt", control_dt, sim_dt, 0.01, "s")
