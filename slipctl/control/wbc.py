@@ -301,6 +301,11 @@ class WholeBodyController:
         # Unactuated rows of the dynamics kept as equalities (module docstring).
         self._un = self._unact if not self.params.lock_midfoot else self._unact[:3]
         self._neg_tau_max = -self._tau_max
+        self._neg_tau_max_list = self._neg_tau_max.tolist()
+        self._tau_max_list = self._tau_max.tolist()
+        self._act_list = self._act.tolist()
+        self._q_lo_list = self._q_lo.tolist()
+        self._q_hi_list = self._q_hi.tolist()
         self._task_idx: dict[tuple[int, ...], tuple[np.ndarray, tuple]] = {}
         self._proxqp = None
 
@@ -387,32 +392,226 @@ class WholeBodyController:
         key = tuple((c.name, c.tangential) for c in contacts)
         lay = self._layout(key, contacts)
         n, nf = lay.n, lay.nf
-        # --- contact rows -------------------------------------------------------------------
-        Jc, drift_c, rhs_c = lay.Jc, lay.drift, lay.rhs
+        act = self._act
+        # --- contact rows (written straight into the equality block A[r_contact:, :nv]) --------
+        Jc = lay.Jc
         neg_kd, kp_c = -p.contact_kd, p.contact_kp
+        drift_c: list[float] = []
+        rhs_c: list[float] = []
         r = 0
         for k, c in enumerate(contacts):
             fid = lay.fids[k]
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
-            dr = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+            dx, _, dz = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear.tolist()
             vel6 = J6 @ v
             anchored = kp_c > 0 and c.anchor is not None
             pos = data.oMf[fid].translation if anchored else None
             if c.tangential:
-                Jx = J6[0] - lay.radii[k] * J6[4]  # body point at the sphere bottom: rolling
-                Jc[r] = Jx
-                drift_c[r] = dr[0]
-                rhs_c[r] = neg_kd * (Jx @ v)
+                Jx = Jc[r]  # body point at the sphere bottom: rolling, J_x − R J_ωy
+                np.subtract(J6[0], lay.radii[k] * J6[4], out=Jx)
+                drift_c.append(dx)
+                rhs = neg_kd * float(Jx @ v)
                 if anchored and c.anchor[0] == c.anchor[0]:
-                    rhs_c[r] -= kp_c * (pos[0] - c.anchor[0])
+                    rhs -= kp_c * (pos[0] - c.anchor[0])
+                rhs_c.append(rhs)
                 r += 1
             Jc[r] = J6[2]
-            drift_c[r] = dr[2]
-            rhs_c[r] = neg_kd * vel6[2]
+            drift_c.append(dz)
+            rhs = neg_kd * float(vel6[2])
             if anchored and c.anchor[1] == c.anchor[1]:
-                rhs_c[r] -= kp_c * (pos[2] - c.anchor[1])
+                rhs -= kp_c * (pos[2] - c.anchor[1])
+            rhs_c.append(rhs)
             r += 1
-        # --- cost (the terms are added to each entry in a fixed order) ----------------------
+        # torque rows: tau = T x + t0 on the actuated joints
+        T = lay.T
+        np.take(M, act, axis=0, out=T[:, :nv])
+        np.negative(Jc[:, act].T, out=T[:, nv:])
+        t0 = h[act]
+        # --- cost (each entry receives its terms in the same order on both paths) ----------
+        ql, vl = q.tolist(), v.tolist()
+        H, g = lay.H, lay.g
+        torso_acc = np.asarray(ref.torso_acc, dtype=float)
+        TT = T.T @ T
+        Tt0 = T.T @ t0
+        if ref.point_tasks or ref.angle_tasks or not _simple_joint_tasks(ref.joint_tasks):
+            self._cost_general(q, v, ref, lay, torso_acc, TT, Tt0)
+        else:
+            # Only diagonal terms before the torque regulariser: sum them per entry (same
+            # order), then one addition each (x + y = y + x exactly).
+            wt = w.torso
+            diag = [0.0] * n
+            gl = [0.0] * n
+            for i, a_t in enumerate(torso_acc[:3].tolist()):
+                diag[i] += wt
+                gl[i] -= wt * a_t
+            for t in ref.joint_tasks:
+                ww = w.foot * t.weight
+                kp, kd = t.kp, t.kd
+                for j, a_r, p_r, v_r in zip(
+                    t.joints,
+                    np.asarray(t.acc).tolist(),
+                    np.asarray(t.pos).tolist(),
+                    np.asarray(t.vel).tolist(),
+                    strict=True,
+                ):
+                    acc = a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j])
+                    diag[j] += ww
+                    gl[j] -= ww * acc
+            if ref.posture is not None:
+                pl = np.asarray(ref.posture).tolist()
+                kp, kd, wp = ref.posture_kp, ref.posture_kd, w.posture
+                for j in self._act_list:
+                    acc = kp * (pl[j] - ql[j]) - kd * vl[j]
+                    diag[j] += wp
+                    gl[j] -= wp * acc
+            wa = w.accel
+            for j in range(nv):
+                diag[j] += wa
+            for j in range(nv, n):
+                diag[j] = w.force
+            np.multiply(TT, w.torque, out=H[:n, :n])
+            lay.H_flat[lay.diag_flat[:n]] += diag
+            g[:n] = gl
+            g[:n] += w.torque * Tt0
+        if nf:
+            if w.force_tracking > 0:
+                for k, c in enumerate(contacts):
+                    if c.f_meas is None:
+                        continue
+                    for j, comp in ((lay.ix_of[k], 0), (lay.iz_of[k], 1)):
+                        if j >= 0:
+                            H[nv + j, nv + j] += w.force_tracking
+                            g[nv + j] -= w.force_tracking * float(c.f_meas[comp])
+        for side_a, side_b, wa, wb in ref.load_share:
+            tot = wa + wb
+            if tot <= 0:
+                continue
+            cols, vals = [], []
+            for k, c in enumerate(contacts):
+                if c.name.startswith(side_a + "_"):
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(wb / tot)
+                elif c.name.startswith(side_b + "_"):
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(-wa / tot)
+            if cols:
+                vals_a = np.array(vals)
+                H[np.ix_(cols, cols)] += w.share * np.outer(vals_a, vals_a)
+        # --- equalities ---------------------------------------------------------------------
+        # Floating-base rows of M a + h = Sᵀτ + J_cᵀ f (no torque there); the midfoot either
+        # locked (a = 0: the rigid-foot control model) or passive (its spring-damper torque).
+        nun = lay.n_un
+        A, b = lay.A, lay.b
+        if p.lock_midfoot:  # the rows are the base's, 0..2
+            A[:nun, :nv] = M[:nun]
+            np.negative(Jc[:, :nun].T, out=A[:nun, nv:n])
+            np.subtract(0.0, h[:nun], out=b[:nun])
+        else:
+            un, mf = self._un, self._mf
+            A[:nun, :nv] = M[un]
+            np.negative(Jc[:, un].T, out=A[:nun, nv:n])
+            tau_pass = np.zeros(nun)
+            tau_pass[3:] = -self._mf_k * (q[mf] - self._mf_q0) - self._mf_d * v[mf]
+            b[:nun] = tau_pass - h[un]
+        b[lay.r_contact :] = [rc - dc for rc, dc in zip(rhs_c, drift_c, strict=True)]
+        # --- inequalities -------------------------------------------------------------------
+        C, lo, hi = lay.C, lay.lo, lay.hi
+        na = len(act)
+        C[:na, :n] = T
+        if p.torque_rate_limit is not None and self._tau_prev is not None:
+            d = p.torque_rate_limit * dt
+            tlo = np.maximum(self._neg_tau_max, self._tau_prev - d)
+            thi = np.minimum(self._tau_max, self._tau_prev + d)
+            bad = tlo > thi
+            tlo[bad] = thi[bad] = np.clip(
+                self._tau_prev[bad], -self._tau_max[bad], self._tau_max[bad]
+            )
+            tlo, thi = tlo.tolist(), thi.tolist()
+        else:
+            tlo, thi = self._neg_tau_max_list, self._tau_max_list
+        t0l = t0.tolist()
+        big = _BIG
+        lo_l = [max(a - b0, -big) for a, b0 in zip(tlo, t0l, strict=True)]
+        hi_l = [min(a - b0, big) for a, b0 in zip(thi, t0l, strict=True)]
+        for c in contacts:  # 0 <= f_z <= f_z,max (the rows' C entries are fixed)
+            lo_l.append(0.0)
+            hi_l.append(min(max(float(c.fz_max), 0.0), big))
+        lo_l += lay.lo_friction
+        hi_l += lay.hi_friction
+        # joint position limits as acceleration bounds on the actuated joints
+        kp_l, kd_l = p.limit_kp, p.limit_kd
+        for j, qlo, qhi in zip(self._act_list, self._q_lo_list, self._q_hi_list, strict=True):
+            a_lo = kp_l * (qlo - ql[j]) - kd_l * vl[j]
+            a_hi = kp_l * (qhi - ql[j]) - kd_l * vl[j]
+            if a_lo > a_hi:
+                a_lo = a_hi = 0.5 * (a_lo + a_hi)
+            lo_l.append(max(a_lo, -big))
+            hi_l.append(min(a_hi, big))
+        lo[:] = lo_l
+        hi[:] = hi_l
+        # (one slack per limit row, a_j + s_j within the bounds, w_limit s_j² in the cost,
+        # so a limit never makes the QP infeasible against the contacts: fixed entries)
+        # --- solve --------------------------------------------------------------------------
+        n_in, n_lim = lay.n_in, na
+        x, status, iters = self._solve(key, H, g, A, b, C, lo, hi)
+        relaxed = False
+        if x is None:  # drop the joint-limit rows, once
+            keep = slice(0, n_in - n_lim)
+            x, status, iters = self._solve(
+                key + ("nolim",), H, g, A, b, C[keep], lo[keep], hi[keep]
+            )
+            relaxed = True
+        if x is None:
+            # The torque limits can be infeasible against the contacts: solve without the
+            # torque rows too, then clip the torques to the limits (status "..._RELAXED").
+            keep = slice(na, n_in - n_lim)
+            x, status, iters = self._solve(
+                key + ("relaxed",), H, g, A, b, C[keep], lo[keep], hi[keep]
+            )
+        if x is None:
+            raise NoSolutionFound(
+                "whole-body QP failed",
+                problem=dict(
+                    H=H.copy(),
+                    g=g.copy(),
+                    A=A.copy(),
+                    b=b.copy(),
+                    C=C.copy(),
+                    l=lo.copy(),
+                    u=hi.copy(),
+                ),
+                status=str(status),
+            )
+        x = x[:n]
+        a = x[:nv]
+        tau_act = T @ x + t0
+        if relaxed:
+            tau_act = np.clip(tau_act, -self._tau_max, self._tau_max)
+        tau = np.zeros(nv)
+        tau[act] = tau_act
+        self._tau_prev = tau_act
+        xl = x.tolist()
+        forces = {}
+        for k, c in enumerate(contacts):
+            ix = lay.ix_of[k]
+            forces[c.name] = np.array((xl[nv + ix] if ix >= 0 else 0.0, xl[nv + lay.iz_of[k]]))
+        name = _status_name(status) + ("_RELAXED" if relaxed else "")
+        da = a[:3] - torso_acc
+        return WbcCommand(
+            tau,
+            a.copy(),
+            a[:3].copy(),
+            forces,
+            name,
+            iters,
+            math.sqrt(da.dot(da)),
+        )
+
+    def _cost_general(self, q, v, ref, lay, torso_acc, TT, Tt0) -> None:
+        """Cost with point or angle tasks (off-diagonal terms before the torque regulariser):
+        accumulate every term into ``lay.H`` / ``lay.g`` in order."""
+        model, data, nv, w = self.model, self.data, self.nv, self.params.weights
+        n = lay.n
         H, g = lay.H, lay.g
         H[:n, :n] = 0.0
         g[:n] = 0.0
@@ -421,7 +620,6 @@ class WholeBodyController:
         # torso: a[0:3]
         wt = w.torso
         Hf[lay.diag_flat[:3]] = wt
-        torso_acc = np.asarray(ref.torso_acc, dtype=float)
         g[:3] -= wt * torso_acc[:3]
         for t in ref.point_tasks:
             fid = self.frame_id(t.frame)
@@ -464,143 +662,10 @@ class WholeBodyController:
             Hf[lay.diag_flat_act] += w.posture
             g[act] -= w.posture * acc
         Hf[lay.diag_flat[:nv]] += w.accel
-        # torque regulariser: tau = T x + t0 on the actuated rows
-        T = lay.T
-        T[:, :nv] = M[act]
-        T[:, nv:] = -Jc[:, act].T
-        t0 = h[act]
-        H[:n, :n] += w.torque * (T.T @ T)
-        g[:n] += w.torque * (T.T @ t0)
-        if nf:
+        H[:n, :n] += w.torque * TT
+        g[:n] += w.torque * Tt0
+        if lay.nf:
             Hf[lay.diag_flat[nv:n]] += w.force
-            if w.force_tracking > 0:
-                for k, c in enumerate(contacts):
-                    if c.f_meas is None:
-                        continue
-                    for j, comp in ((lay.ix_of[k], 0), (lay.iz_of[k], 1)):
-                        if j >= 0:
-                            H[nv + j, nv + j] += w.force_tracking
-                            g[nv + j] -= w.force_tracking * float(c.f_meas[comp])
-        for side_a, side_b, wa, wb in ref.load_share:
-            tot = wa + wb
-            if tot <= 0:
-                continue
-            cols, vals = [], []
-            for k, c in enumerate(contacts):
-                if c.name.startswith(side_a + "_"):
-                    cols.append(nv + lay.iz_of[k])
-                    vals.append(wb / tot)
-                elif c.name.startswith(side_b + "_"):
-                    cols.append(nv + lay.iz_of[k])
-                    vals.append(-wa / tot)
-            if cols:
-                vals_a = np.array(vals)
-                H[np.ix_(cols, cols)] += w.share * np.outer(vals_a, vals_a)
-        # --- equalities ---------------------------------------------------------------------
-        # Floating-base rows of M a + h = Sᵀτ + J_cᵀ f (no torque there); the midfoot either
-        # locked (a = 0: the rigid-foot control model) or passive (its spring-damper torque).
-        un, nun = self._un, lay.n_un
-        A, b = lay.A, lay.b
-        A[:nun, :nv] = M[un]
-        A[:nun, nv:n] = -Jc[:, un].T
-        if p.lock_midfoot:
-            b[:nun] = 0.0 - h[un]
-        else:
-            mf = self._mf
-            tau_pass = np.zeros(nun)
-            tau_pass[3:] = -self._mf_k * (q[mf] - self._mf_q0) - self._mf_d * v[mf]
-            b[:nun] = tau_pass - h[un]
-        r = lay.r_contact
-        A[r:, :nv] = Jc
-        b[r:] = rhs_c - drift_c
-        # --- inequalities -------------------------------------------------------------------
-        C, lo, hi = lay.C, lay.lo, lay.hi
-        na = len(act)
-        C[:na, :n] = T
-        tlo, thi = self._neg_tau_max, self._tau_max
-        if p.torque_rate_limit is not None and self._tau_prev is not None:
-            d = p.torque_rate_limit * dt
-            tlo = np.maximum(tlo, self._tau_prev - d)
-            thi = np.minimum(thi, self._tau_prev + d)
-            bad = tlo > thi
-            tlo[bad] = thi[bad] = np.clip(
-                self._tau_prev[bad], -self._tau_max[bad], self._tau_max[bad]
-            )
-        lo[:na] = tlo - t0
-        hi[:na] = thi - t0
-        r = na
-        for c in contacts:  # 0 <= f_z <= f_z,max (the rows' C entries are fixed)
-            hi[r] = max(float(c.fz_max), 0.0)
-            r += 1
-        # joint position limits as acceleration bounds on the actuated joints
-        qa, va = q[act], v[act]
-        a_lo = p.limit_kp * (self._q_lo - qa) - p.limit_kd * va
-        a_hi = p.limit_kp * (self._q_hi - qa) - p.limit_kd * va
-        bad = a_lo > a_hi
-        if bad.any():
-            mid = 0.5 * (a_lo + a_hi)
-            a_lo[bad] = mid[bad]
-            a_hi[bad] = mid[bad]
-        r_lim = lay.r_lim
-        lo[r_lim:] = a_lo
-        hi[r_lim:] = a_hi
-        np.maximum(lo, -_BIG, out=lo)
-        np.minimum(hi, _BIG, out=hi)
-        # (one slack per limit row, a_j + s_j within the bounds, w_limit s_j² in the cost,
-        # so a limit never makes the QP infeasible against the contacts: fixed entries)
-        # --- solve --------------------------------------------------------------------------
-        n_in, n_lim = lay.n_in, na
-        x, status, iters = self._solve(key, H, g, A, b, C, lo, hi)
-        relaxed = False
-        if x is None:  # drop the joint-limit rows, once
-            keep = slice(0, n_in - n_lim)
-            x, status, iters = self._solve(
-                key + ("nolim",), H, g, A, b, C[keep], lo[keep], hi[keep]
-            )
-            relaxed = True
-        if x is None:
-            # The torque limits can be infeasible against the contacts: solve without the
-            # torque rows too, then clip the torques to the limits (status "..._RELAXED").
-            keep = slice(na, n_in - n_lim)
-            x, status, iters = self._solve(
-                key + ("relaxed",), H, g, A, b, C[keep], lo[keep], hi[keep]
-            )
-        if x is None:
-            raise NoSolutionFound(
-                "whole-body QP failed",
-                problem=dict(
-                    H=H.copy(),
-                    g=g.copy(),
-                    A=A.copy(),
-                    b=b.copy(),
-                    C=C.copy(),
-                    l=lo.copy(),
-                    u=hi.copy(),
-                ),
-                status=str(status),
-            )
-        x = x[:n]
-        a = x[:nv]
-        tau = np.zeros(nv)
-        tau[act] = T @ x + t0
-        if relaxed:
-            tau[act] = np.clip(tau[act], -self._tau_max, self._tau_max)
-        self._tau_prev = tau[act].copy()
-        forces = {}
-        for k, c in enumerate(contacts):
-            ix = lay.ix_of[k]
-            forces[c.name] = np.array([x[nv + ix] if ix >= 0 else 0.0, x[nv + lay.iz_of[k]]])
-        name = _status_name(status) + ("_RELAXED" if relaxed else "")
-        da = a[:3] - torso_acc
-        return WbcCommand(
-            tau,
-            a.copy(),
-            a[:3].copy(),
-            forces,
-            name,
-            iters,
-            math.sqrt(da.dot(da)),
-        )
 
     def _solve(self, key, H, g, A, b, C, lo, hi):
         """Solve one QP (warm-started per contact set); ``(x | None, status, iterations)``."""
@@ -665,9 +730,6 @@ class _QpLayout:
         self.nf = nf = r
         self.n = n = nv + nf
         self.N = N = n + na
-        self.Jc = np.zeros((nf, nv))
-        self.drift = np.zeros(nf)
-        self.rhs = np.zeros(nf)
         self.T = np.zeros((na, n))
         # cost: the slack block w_limit·I is fixed
         self.H = np.zeros((N, N))
@@ -686,6 +748,7 @@ class _QpLayout:
         for i in range(n_lock):
             self.A[self.n_un + i, mf[i]] = 1.0
         self.r_contact = self.n_un + n_lock
+        self.Jc = self.A[self.r_contact :, :nv]  # the contact rows, written in place
         # inequalities: torques, 0 <= f_z <= f_z,max, friction cones, joint-limit rows
         sides = sorted({c.name.split("_", 1)[0] for c in contacts})
         self.n_in = n_in = 2 * na + len(contacts) + 2 * len(sides)
@@ -707,6 +770,8 @@ class _QpLayout:
                 self.lo[r], self.hi[r] = 0.0, _BIG
                 r += 1
         self.r_lim = r
+        n_fric = 2 * len(sides)
+        self.lo_friction, self.hi_friction = [0.0] * n_fric, [_BIG] * n_fric
         C[r : r + na, act] = np.eye(na)
         C[r : r + na, n:] = np.eye(na)
 
@@ -715,3 +780,8 @@ def check_reference(ref: WbcReference) -> WbcReference:
     """Validate a reference's arrays (raises :class:`ParameterError`)."""
     require_array("torso_acc", ref.torso_acc, (3,))
     return ref
+
+
+def _simple_joint_tasks(joint_tasks) -> bool:
+    """True if no joint task repeats a joint (the per-entry cost path sums in order)."""
+    return all(len(set(t.joints)) == len(t.joints) for t in joint_tasks)
