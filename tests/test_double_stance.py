@@ -371,3 +371,36 @@ def test_flat_tick_paths_agree(human, sharing):
             np.testing.assert_array_equal(c1.jacobian, c2.jacobian)
         n_ok += 1
     assert n_ok >= 3
+
+
+def test_flat_row_assembly_kernel_equals_numpy(human):
+    """The compiled row assembly of the flat-foot tick equals its numpy path: A, b and
+    [B | a0] to 1e-12 relative, flat and one-pad (pinned) feet; without a compiler only the
+    numpy path exists and this test is skipped."""
+    from slipctl.control import torque_sharing as ts
+
+    if ts.load_c_function("int ds_x(void){return 0;}", "probe", "ds_x") is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(60)
+    ck = DoubleStanceController(human, "proportional", gains=GAINS, foot_model="flat")
+    cn = DoubleStanceController(human, "proportional", gains=GAINS, foot_model="flat")
+    cn.use_kernel = False
+    layouts = [
+        {"left": (True, True), "right": (True, True)},
+        {"left": (False, True), "right": (True, False)},
+        {"left": (True, False), "right": (True, True)},
+    ]
+    n = 0
+    for res in ds_states(human, rng, 4, flat=True):
+        for loaded in layouts:
+            acc = rng.normal(0, 1, 3)
+            tau_known = rng.normal(0, 5, human.model.nv)
+            out_k = ck._tick_flat(res.q, res.v, loaded, acc, tau_known)
+            assert ck._asm is not None
+            Ak, bk, Bk = (x.copy() for x in out_k[:3])
+            An, bn, Bn, _, _ = cn._tick_flat(res.q, res.v, loaded, acc, tau_known)
+            for x, y in ((Ak, An), (bk, bn), (Bk, Bn)):
+                assert x.shape == y.shape
+                assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, float(np.abs(y).max()))
+            n += 1
+    assert n == 12

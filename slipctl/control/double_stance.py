@@ -53,7 +53,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from .._validate import require_choice, require_finite, require_positive
-from ..errors import NoSolutionFound, ParameterError
+from ..errors import ConfigurationError, NoSolutionFound, ParameterError
 from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
     PassiveTorque,
@@ -67,7 +67,7 @@ from .stance import (
     reference_arrays,
 )
 from .targets import TorsoGains, TorsoTargets, compute_torso_targets
-from .torque_sharing import TorqueSharingResult, build_torque_sharing
+from .torque_sharing import TorqueSharingResult, build_torque_sharing, load_c_function
 
 SHARING = ("proportional", "min_effort")
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -98,6 +98,238 @@ N_U_FLAT = 20
 EFFORT_SCALE = 1e4
 N_EQ_FLAT = 15
 SHARING_PAIRS_FLAT = ((14, 16), (15, 17), (0, 3))
+
+
+#: C source of the flat-foot tick's row assembly (:meth:`DoubleStanceController._tick_flat`
+#: after its Pinocchio calls): the same arithmetic as
+#: :meth:`DoubleStanceController._assemble_flat_numpy` (~35 numpy calls, ~120 us per tick on
+#: this box) in one call; compiled lazily like the torque-sharing kernel
+#: (:func:`~slipctl.control.torque_sharing.load_c_function`), numpy path without a compiler.
+_ASSEMBLE_SOURCE = r"""
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Equality rows of the flat-foot double stance (DoubleStanceController._tick_flat), in one
+   call: the same arithmetic as its numpy path, except the Cholesky solve (here unblocked, in
+   LAPACK dposv there).
+   ctx (uint64 addresses): 0 itab (int32), 1 dtab (double), 2 M (nv x nv), 3 h (nv),
+   4 tau_known (nv), 5 J6 left foot (6 x nv), 6 J6 right foot, 7 Jc left leg COM (3 x nv),
+   8 Jc right leg, 9 A template (n_eq x 20), 10 A (out), 11 b (out, n_eq),
+   12 [B | a0] on the kept coordinates (out, nk x 15), 13 scratch (doubles).
+   itab: 0 nv, 1 nk, 2-3 contact rows per foot (2 or 3), 4-5 pinned pad per foot (-1: flat),
+         6-8 base velocity indices, 9-14 positions of the actuated coordinates among the kept,
+         15... kept coordinates (nk).
+   dtab: 0-2 torso targets; per foot f at 3 + 9 f: r_x, r_z, the three contact right-hand
+         sides (-drift), the four moment-arm entries of G; per leg i at 21 + 3 i: m_i and the
+         two eqn-57 right-hand sides.
+   Returns 0, or 1 if the mass matrix of the kept coordinates is not positive definite. */
+
+#define PTR(T, k) ((T *)(uintptr_t)ctx[k])
+#define NU 20
+
+int ds_assemble(const uint64_t *ctx)
+{
+    const int32_t *it = PTR(const int32_t, 0);
+    const double *dt = PTR(const double, 1);
+    const double *M = PTR(const double, 2), *h = PTR(const double, 3);
+    const double *tk = PTR(const double, 4);
+    const double *J6[2] = {PTR(const double, 5), PTR(const double, 6)};
+    const double *Jc[2] = {PTR(const double, 7), PTR(const double, 8)};
+    const double *A0 = PTR(const double, 9);
+    double *A = PTR(double, 10), *b = PTR(double, 11), *Bk = PTR(double, 12);
+    double *sc = PTR(double, 13);
+    const int nv = it[0], nk = it[1];
+    const int nrow[2] = {it[2], it[3]}, kp[2] = {it[4], it[5]};
+    const int32_t *keep = it + 15;
+    const int nr = nrow[0] + nrow[1], r0 = 3 + nr, ne = 9 + nr, nE = r0 + 4, ncol = 7 + nr;
+
+    double *E = sc;              /* nE x nv */
+    double *c0 = E + nE * nv;    /* nE */
+    double *Ek = c0 + nE;        /* nE x nk */
+    double *X = Ek + nE * nk;    /* nk x ncol (right-hand sides, then solution) */
+    double *L = X + nk * ncol;   /* nk x nk */
+    double *G = L + nk * nk;     /* ncol x 15 */
+    double *R = G + ncol * 15;   /* nE x 15 */
+
+    memset(E, 0, sizeof(double) * (size_t)(nE * nv));
+    for (int i = 0; i < 3; i++) {
+        E[i * nv + it[6 + i]] = 1.0;
+        c0[i] = dt[i];
+    }
+    int row = 3;
+    for (int f = 0; f < 2; f++) {
+        const double *J = J6[f], *d = dt + 3 + 9 * f;
+        const double rx = d[0], rz = d[1];
+        for (int j = 0; j < nv; j++) {
+            E[row * nv + j] = J[0 * nv + j] + rz * J[4 * nv + j];
+            E[(row + 1) * nv + j] = J[2 * nv + j] - rx * J[4 * nv + j];
+            if (nrow[f] == 3) E[(row + 2) * nv + j] = J[4 * nv + j];
+        }
+        for (int k = 0; k < nrow[f]; k++) c0[row + k] = d[2 + k];
+        row += nrow[f];
+    }
+    for (int i = 0; i < 2; i++) {
+        const double m = dt[21 + 3 * i];
+        for (int j = 0; j < nv; j++) {
+            E[(r0 + 2 * i) * nv + j] = Jc[i][0 * nv + j] * m;
+            E[(r0 + 2 * i + 1) * nv + j] = Jc[i][2 * nv + j] * m;
+        }
+        c0[r0 + 2 * i] = dt[22 + 3 * i];
+        c0[r0 + 2 * i + 1] = dt[23 + 3 * i];
+    }
+    for (int r = 0; r < nE; r++)
+        for (int t = 0; t < nk; t++) Ek[r * nk + t] = E[r * nv + keep[t]];
+
+    /* M_r X = [S_r^T, J_r^T, tau_known - h] (eqn 56 with the accelerations eliminated) */
+    memset(X, 0, sizeof(double) * (size_t)(nk * ncol));
+    for (int i = 0; i < 6; i++) X[it[9 + i] * ncol + i] = 1.0;
+    for (int t = 0; t < nk; t++) {
+        for (int c = 0; c < nr; c++) X[t * ncol + 6 + c] = Ek[(3 + c) * nk + t];
+        X[t * ncol + 6 + nr] = tk[keep[t]] - h[keep[t]];
+    }
+    for (int t = 0; t < nk; t++)
+        for (int s = 0; s < nk; s++) L[t * nk + s] = M[keep[t] * nv + keep[s]];
+    for (int j = 0; j < nk; j++) { /* lower Cholesky */
+        double s = L[j * nk + j];
+        for (int k = 0; k < j; k++) s -= L[j * nk + k] * L[j * nk + k];
+        if (!(s > 0.0)) return 1;
+        double d = sqrt(s);
+        L[j * nk + j] = d;
+        for (int i = j + 1; i < nk; i++) {
+            double t = L[i * nk + j];
+            for (int k = 0; k < j; k++) t -= L[i * nk + k] * L[j * nk + k];
+            L[i * nk + j] = t / d;
+        }
+    }
+    for (int c = 0; c < ncol; c++) {
+        for (int i = 0; i < nk; i++) {
+            double t = X[i * ncol + c];
+            for (int k = 0; k < i; k++) t -= L[i * nk + k] * X[k * ncol + c];
+            X[i * ncol + c] = t / L[i * nk + i];
+        }
+        for (int i = nk - 1; i >= 0; i--) {
+            double t = X[i * ncol + c];
+            for (int k = i + 1; k < nk; k++) t -= L[k * nk + i] * X[k * ncol + c];
+            X[i * ncol + c] = t / L[i * nk + i];
+        }
+    }
+
+    /* G: multipliers of each contact from the 8 pad forces; torques and drift as they are */
+    memset(G, 0, sizeof(double) * (size_t)(ncol * 15));
+    for (int i = 0; i < 6; i++) G[i * 15 + i] = 1.0;
+    G[(6 + nr) * 15 + 14] = 1.0;
+    row = 0;
+    for (int f = 0; f < 2; f++) {
+        const int cols = 6 + 4 * f;
+        if (nrow[f] == 3) {
+            const double *g = dt + 3 + 9 * f + 5;
+            G[(6 + row) * 15 + cols] = 1.0;
+            G[(6 + row) * 15 + cols + 2] = 1.0;
+            G[(7 + row) * 15 + cols + 1] = 1.0;
+            G[(7 + row) * 15 + cols + 3] = 1.0;
+            for (int k = 0; k < 4; k++) G[(8 + row) * 15 + cols + k] = g[k];
+        } else {
+            G[(6 + row) * 15 + cols + 2 * kp[f]] = 1.0;
+            G[(7 + row) * 15 + cols + 2 * kp[f] + 1] = 1.0;
+        }
+        row += nrow[f];
+    }
+    for (int t = 0; t < nk; t++)
+        for (int j = 0; j < 15; j++) {
+            double s = 0.0;
+            for (int c = 0; c < ncol; c++) s += X[t * ncol + c] * G[c * 15 + j];
+            Bk[t * 15 + j] = s;
+        }
+    for (int r = 0; r < nE; r++)
+        for (int j = 0; j < 15; j++) {
+            double s = 0.0;
+            for (int t = 0; t < nk; t++) s += Ek[r * nk + t] * Bk[t * 15 + j];
+            R[r * 15 + j] = s;
+        }
+    memcpy(A, A0, sizeof(double) * (size_t)(ne * NU));
+    for (int r = 0; r < nE; r++) {
+        for (int j = 0; j < 14; j++) A[r * NU + j] += R[r * 15 + j];
+        b[r] = c0[r] - R[r * 15 + 14];
+    }
+    for (int r = nE; r < ne; r++) b[r] = 0.0;
+    return 0;
+}
+"""
+
+
+class _Assembler:
+    """Buffers of the compiled row assembly (their addresses are in ``ctx``)."""
+
+    def __init__(self, ctrl: DoubleStanceController, fn):
+        nv, keep = ctrl.nv, ctrl._keep
+        nk = len(keep)
+        self.fn = fn
+        self.itab = np.zeros(15 + nk, dtype=np.int32)
+        self.itab[0], self.itab[1] = nv, nk
+        self.itab[6:9] = ctrl.layout.base_v
+        self.itab[9:15] = ctrl._act_in(keep)
+        self.itab[15:] = keep
+        self.dtab = np.zeros(27)
+        self.M = np.zeros((nv, nv))
+        self.h = np.zeros(nv)
+        self.tk = np.zeros(nv)
+        self.J6 = (np.zeros((6, nv)), np.zeros((6, nv)))
+        self.Jc = (np.zeros((3, nv)), np.zeros((3, nv)))
+        self.A = np.zeros((N_EQ_FLAT, N_U_FLAT))
+        self.b = np.zeros(N_EQ_FLAT)
+        self.Bk = np.zeros((nk, 15))
+        n_e, ncol = 13, 13  # at most 3 + 6 + 4 rows, 7 + 6 columns
+        size = n_e * nv + n_e + n_e * nk + nk * ncol + nk * nk + ncol * 15 + n_e * 15
+        self.scratch = np.zeros(size)
+        self._A0 = np.zeros((N_EQ_FLAT, N_U_FLAT))
+        self._arrays = [
+            self.itab,
+            self.dtab,
+            self.M,
+            self.h,
+            self.tk,
+            *self.J6,
+            *self.Jc,
+            self._A0,
+            self.A,
+            self.b,
+            self.Bk,
+            self.scratch,
+        ]
+        self.ctx = np.array([a.ctypes.data for a in self._arrays], dtype=np.uint64)
+        self.ctx_addr = int(self.ctx.ctypes.data)
+        self._layout: tuple | None = None
+
+    def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
+        if layout == self._layout:
+            return
+        if tuple(side for side, _, _ in layout) != SIDES:
+            raise ConfigurationError(["foot_model"], "flat-foot layout must list both sides")
+        for f, (_, nrow, kp) in enumerate(layout):
+            self.itab[2 + f] = nrow
+            self.itab[4 + f] = -1 if kp is None else kp
+        self._A0 = A0  # kept alive: its address is in ctx
+        self._arrays[9] = A0
+        self.ctx[9] = A0.ctypes.data
+        self._layout = layout
+
+    def run(self, M, h, tau_known, torso_acc, feet, legs, n_eq):
+        """``(A, b, [B | a0])`` (views of this assembler's buffers, valid until the next call)."""
+        self.M[...] = M
+        self.h[...] = h
+        self.tk[...] = tau_known
+        vals = torso_acc.tolist()
+        for buf, (J6, rx, rz, rhs_c, moment) in zip(self.J6, feet, strict=True):
+            buf[...] = J6
+            vals += [rx, rz, *rhs_c, *moment]
+        for buf, (Jc, m_leg, cx, cz) in zip(self.Jc, legs, strict=True):
+            buf[...] = Jc
+            vals += [m_leg, cx, cz]
+        self.dtab[:] = vals
+        if self.fn(self.ctx_addr) != 0:
+            raise NoSolutionFound("control-model mass matrix not positive definite", status="1")
+        return self.A[:n_eq], self.b[:n_eq], self.Bk
 
 
 class _FlatStructure(NamedTuple):
@@ -259,6 +491,10 @@ class DoubleStanceController:
             getattr(robot, "passive_torque", None)
         )
         self._tick_cache: dict = {}
+        #: Use the compiled row assembly of the flat-foot tick when it can be loaded
+        #: (:data:`_ASSEMBLE_SOURCE`); set False to force the numpy path.
+        self.use_kernel = True
+        self._asm: _Assembler | None = None
         self._last_eval: tuple | None = None  # (q, v, cops, flat sides) of the last tick
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -528,10 +764,9 @@ class DoubleStanceController:
                 layout.append((side, 2, kp))
         layout = tuple(layout)
         n_rows, n_eq, r0, rhs0, G0, A0, E, kk, c0 = self._tick_structure(layout)
-        G = G0.copy()
-        row = 3
+        feet = []
         for (side, nrow, _), fid in zip(layout, self._foot_frames, strict=True):
-            # ControlModel.evaluate's point-contact terms, written into the rows of E.
+            # ControlModel.evaluate's point-contact terms at the reference point.
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
             p = oMf[fid].translation
             lx, _, lz, _, alpha, _ = pin.getFrameClassicalAcceleration(
@@ -540,28 +775,57 @@ class DoubleStanceController:
             w = float(pin.getFrameVelocity(model, data, fid, _LWA).angular[1])
             cx, cz = cops[side].tolist()
             rx, rz = cx - float(p[0]), cz - float(p[2])
-            wy = J6[4]
-            np.add(J6[0], rz * wy, out=E[row])
-            np.subtract(J6[2], rx * wy, out=E[row + 1])
-            c0[row] = -(lx + alpha * rz - w * w * rx)
-            c0[row + 1] = -(lz - alpha * rx - w * w * rz)
-            if nrow == 3:
-                E[row + 2] = wy
-                c0[row + 2] = -alpha
+            rhs_c = [-(lx + alpha * rz - w * w * rx), -(lz - alpha * rx - w * w * rz), -alpha]
+            moment = (0.0, 0.0, 0.0, 0.0)
+            if nrow == 3:  # M_y = r_z f_x − r_x f_z of each pad about the reference point
                 r = (pads[side] - cops[side]).tolist()
-                cols = 6 + 4 * SIDES.index(side)
-                G[row + 5, cols : cols + 4] = (r[0][1], -r[0][0], r[1][1], -r[1][0])
-            row += nrow
+                moment = (r[0][1], -r[0][0], r[1][1], -r[1][0])
+            feet.append((J6, rx, rz, rhs_c, moment))
         # eqn 57 rows (as _leg_com_rows): m_i J_c,i and m_i (g − c̈_i drift).
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
         gx, gz = self.gravity.tolist()
-        for i, (j, m_leg) in enumerate(zip(self._hip_joints, self._leg_mass, strict=True)):
+        legs = []
+        for j, m_leg in zip(self._hip_joints, self._leg_mass, strict=True):
             drift_c = (data.oMi[j].rotation @ data.acom[j]).tolist()
             Jc = pin.jacobianSubtreeCenterOfMass(model, data, j)
+            legs.append((Jc, m_leg, m_leg * (gx - drift_c[0]), m_leg * (gz - drift_c[2])))
+        asm = self._assembler(layout, A0) if self.use_kernel else None
+        if asm is not None:
+            A, b, Bk = asm.run(M, h, tau_known, torso_acc, feet, legs, n_eq)
+        else:
+            A, b, Bk = self._assemble_flat_numpy(
+                M,
+                h,
+                tau_known,
+                torso_acc,
+                feet,
+                legs,
+                layout,
+                (n_rows, r0, rhs0, G0, A0, E, kk, c0),
+            )
+        self._last_eval = (q, vc, dict(cops), tuple(s for s, nrow, _ in layout if nrow == 3))
+        return A, b, Bk, pads, cops
+
+    def _assemble_flat_numpy(self, M, h, tau_known, torso_acc, feet, legs, layout, st):
+        """numpy path of :meth:`_tick_flat`'s rows (what :data:`_ASSEMBLE_SOURCE` computes)."""
+        n_rows, r0, rhs0, G0, A0, E, kk, c0 = st
+        G = G0.copy()
+        row = 3
+        for (side, nrow, _), (J6, rx, rz, rhs_c, moment) in zip(layout, feet, strict=True):
+            wy = J6[4]
+            np.add(J6[0], rz * wy, out=E[row])
+            np.subtract(J6[2], rx * wy, out=E[row + 1])
+            c0[row : row + nrow] = rhs_c[:nrow]
+            if nrow == 3:
+                E[row + 2] = wy
+                cols = 6 + 4 * SIDES.index(side)
+                G[row + 5, cols : cols + 4] = moment
+            row += nrow
+        for i, (Jc, m_leg, cx, cz) in enumerate(legs):
             np.multiply(Jc[0], m_leg, out=E[r0 + 2 * i])
             np.multiply(Jc[2], m_leg, out=E[r0 + 2 * i + 1])
-            c0[r0 + 2 * i] = m_leg * (gx - drift_c[0])
-            c0[r0 + 2 * i + 1] = m_leg * (gz - drift_c[2])
+            c0[r0 + 2 * i] = cx
+            c0[r0 + 2 * i + 1] = cz
         c0[:3] = torso_acc
         Ek = E.take(self._keep, axis=1)
         rhs = rhs0.copy(order="F")
@@ -576,10 +840,21 @@ class DoubleStanceController:
         R = Ek @ Bk
         A = A0.copy()
         A[: r0 + 4, :14] += R[:, :14]
-        b = np.zeros(n_eq)
+        b = np.zeros(A0.shape[0])
         np.subtract(c0, R[:, 14], out=b[: r0 + 4])
-        self._last_eval = (q, vc, dict(cops), tuple(s for s, nrow, _ in layout if nrow == 3))
-        return A, b, Bk, pads, cops
+        return A, b, Bk
+
+    def _assembler(self, layout: tuple, A0: np.ndarray) -> _Assembler | None:
+        """The compiled row assembly for this contact layout (``None`` without a compiler)."""
+        asm = self._asm
+        if asm is None:
+            fn = load_c_function(_ASSEMBLE_SOURCE, "ds-kernel", "ds_assemble")
+            if fn is None:
+                self.use_kernel = False
+                return None
+            asm = self._asm = _Assembler(self, fn)
+        asm.set_layout(layout, A0)
+        return asm
 
     def pad_points(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Side -> ``(2, 2)`` world ``(x, z)`` of the heel and metatarsal pads' lowest points

@@ -428,42 +428,48 @@ int ts_solve(const uint64_t *ctx)
 _KERNEL: list = []  # [ctypes function or None], loaded once
 
 
-def _kernel_cache_dir() -> Path:
+def _kernel_cache_dir(source: str = _KERNEL_SOURCE, name: str = "qp-kernel") -> Path:
+    """``$SLIPCTL_CACHE_DIR/<name>/<source hash>`` (default root ``~/.cache/slipctl``)."""
     root = os.environ.get("SLIPCTL_CACHE_DIR") or os.path.join(
         os.path.expanduser("~"), ".cache", "slipctl"
     )
-    digest = hashlib.sha256(_KERNEL_SOURCE.encode()).hexdigest()[:16]
-    return Path(root) / "qp-kernel" / digest
+    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+    return Path(root) / name / digest
 
 
 def _load_kernel():
     """The compiled ``ts_solve`` (ctypes), compiled with the system ``cc`` on first use into a
     cache folder keyed by the source's hash; ``None`` without a compiler or with
     ``SLIPCTL_NO_CKERNEL=1``."""
-    if _KERNEL:
-        return _KERNEL[0]
-    fn = None
-    if os.environ.get("SLIPCTL_NO_CKERNEL", "") not in ("1", "true", "yes"):
-        try:
-            fn = _compile_kernel()
-        except (OSError, subprocess.SubprocessError):
-            fn = None
-    _KERNEL.append(fn)
-    return fn
+    if not _KERNEL:
+        _KERNEL.append(load_c_function(_KERNEL_SOURCE, "qp-kernel", "ts_solve"))
+    return _KERNEL[0]
 
 
-def _compile_kernel():
+def load_c_function(source: str, name: str, symbol: str):
+    """``int symbol(const uint64_t *ctx)`` from C ``source`` (ctypes), compiled with the system
+    ``cc`` (``-O2 -ffp-contract=off``, no fast-math) into :func:`_kernel_cache_dir` on first
+    use; ``None`` without a compiler, if compiling fails, or with ``SLIPCTL_NO_CKERNEL=1``."""
+    if os.environ.get("SLIPCTL_NO_CKERNEL", "") in ("1", "true", "yes"):
+        return None
+    try:
+        return _compile_c(source, name, symbol)
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _compile_c(source: str, name: str, symbol: str):
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    folder = _kernel_cache_dir()
-    lib = folder / "libts_solve.so"
+    folder = _kernel_cache_dir(source, name)
+    lib = folder / f"lib{symbol}.so"
     if not lib.exists():
         if cc is None:
             return None
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src = Path(tmp) / "ts_solve.c"
-            src.write_text(_KERNEL_SOURCE)
-            out = Path(tmp) / "libts_solve.so"
+            src = Path(tmp) / f"{symbol}.c"
+            src.write_text(source)
+            out = Path(tmp) / f"lib{symbol}.so"
             # no contraction (FMA) and no fast-math: IEEE operations in the written order
             subprocess.run(
                 [
@@ -482,7 +488,7 @@ def _compile_kernel():
                 timeout=120,
             )
             os.replace(out, lib)  # atomic: a concurrent loader sees the old file or the new
-    fn = ctypes.CDLL(str(lib)).ts_solve
+    fn = getattr(ctypes.CDLL(str(lib)), symbol)
     fn.argtypes = (ctypes.c_void_p,)
     fn.restype = ctypes.c_int
     return fn
