@@ -154,3 +154,29 @@ def test_joint_swing_is_c2_and_keeps_moving_after_the_end():
     t = 1.23
     dq = (tr.sample(t + 1e-6)[0] - tr.sample(t - 1e-6)[0]) / 2e-6
     assert np.abs(dq - tr.sample(t)[1]).max() < 1e-5
+
+
+def test_diagonal_cost_path_equals_matrix_path(human, monkeypatch):
+    """The per-entry (diagonal) cost assembly and the matrix one give the same QP, bit for bit
+    (each entry receives the same terms in the same order), over a warm-started sequence."""
+    import slipctl.control.wbc as wbc_mod
+
+    rng = np.random.default_rng(7)
+    leg = human.leg_v("right")
+    idx = (leg.hip, leg.knee, leg.ankle)
+    cps = (ContactPoint("left_heel"), ContactPoint("left_metatarsal", tangential=False))
+    fast, general = WholeBodyController(human), WholeBodyController(human)
+    q0 = human.standing_configuration(knee_flexion=0.3, height_above_ground=-0.002)
+    for _ in range(5):
+        q = q0 + 0.01 * rng.standard_normal(human.nq)
+        v = 0.1 * rng.standard_normal(human.nv)
+        task = JointTask(idx, q[list(idx)] + 0.05, np.zeros(3), rng.standard_normal(3), 400, 40, 30)
+        ref = WbcReference(0.3 * rng.standard_normal(3), cps, posture=q0, joint_tasks=(task,))
+        a = fast.compute(q, v, ref)
+        with monkeypatch.context() as m:
+            m.setattr(wbc_mod, "_simple_joint_tasks", lambda tasks: False)
+            b = general.compute(q, v, ref)
+        assert np.array_equal(a.tau, b.tau) and np.array_equal(a.accel, b.accel)
+        assert a.iterations == b.iterations and a.status == b.status
+        for name in a.contact_forces:
+            assert np.array_equal(a.contact_forces[name], b.contact_forces[name])

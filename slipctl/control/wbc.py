@@ -307,6 +307,7 @@ class WholeBodyController:
         self._q_lo_list = self._q_lo.tolist()
         self._q_hi_list = self._q_hi.tolist()
         self._task_idx: dict[tuple[int, ...], tuple[np.ndarray, tuple]] = {}
+        self._diag_cache: dict[tuple, np.ndarray] = {}
         self._proxqp = None
 
     def reset(self) -> None:
@@ -389,7 +390,7 @@ class WholeBodyController:
         h = data.nle.copy()
 
         contacts = ref.contacts
-        key = tuple((c.name, c.tangential) for c in contacts)
+        key = tuple([(c.name, c.tangential) for c in contacts])
         lay = self._layout(key, contacts)
         n, nf = lay.n, lay.nf
         act = self._act
@@ -436,13 +437,17 @@ class WholeBodyController:
         if ref.point_tasks or ref.angle_tasks or not _simple_joint_tasks(ref.joint_tasks):
             self._cost_general(q, v, ref, lay, torso_acc, TT, Tt0)
         else:
-            # Only diagonal terms before the torque regulariser: sum them per entry (same
-            # order), then one addition each (x + y = y + x exactly).
+            # Only diagonal terms before the torque regulariser: summed per entry in order
+            # (they depend on the weights and the task layout only: cached), then one
+            # addition each (x + y = y + x exactly).
+            posture = ref.posture is not None
+            dkey = (key, posture, tuple([(tuple(t.joints), t.weight) for t in ref.joint_tasks]))
+            diag = self._diag_cache.get(dkey)
+            if diag is None:
+                diag = self._diag_cache[dkey] = self._cost_diagonal(lay, ref.joint_tasks, posture)
             wt = w.torso
-            diag = [0.0] * n
             gl = [0.0] * n
             for i, a_t in enumerate(torso_acc[:3].tolist()):
-                diag[i] += wt
                 gl[i] -= wt * a_t
             for t in ref.joint_tasks:
                 ww = w.foot * t.weight
@@ -454,21 +459,12 @@ class WholeBodyController:
                     np.asarray(t.vel).tolist(),
                     strict=True,
                 ):
-                    acc = a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j])
-                    diag[j] += ww
-                    gl[j] -= ww * acc
-            if ref.posture is not None:
+                    gl[j] -= ww * (a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j]))
+            if posture:
                 pl = np.asarray(ref.posture).tolist()
                 kp, kd, wp = ref.posture_kp, ref.posture_kd, w.posture
                 for j in self._act_list:
-                    acc = kp * (pl[j] - ql[j]) - kd * vl[j]
-                    diag[j] += wp
-                    gl[j] -= wp * acc
-            wa = w.accel
-            for j in range(nv):
-                diag[j] += wa
-            for j in range(nv, n):
-                diag[j] = w.force
+                    gl[j] -= wp * (kp * (pl[j] - ql[j]) - kd * vl[j])
             np.multiply(TT, w.torque, out=H[:n, :n])
             lay.H_flat[lay.diag_flat[:n]] += diag
             g[:n] = gl
@@ -606,6 +602,26 @@ class WholeBodyController:
             iters,
             math.sqrt(da.dot(da)),
         )
+
+    def _cost_diagonal(self, lay: _QpLayout, joint_tasks, posture: bool) -> np.ndarray:
+        """Diagonal cost terms before the torque regulariser, each entry summed in the order
+        of :meth:`_cost_general` (torso, joint tasks, posture, accelerations; forces)."""
+        nv, n, w = self.nv, lay.n, self.params.weights
+        diag = [0.0] * n
+        for i in range(3):
+            diag[i] += w.torso
+        for t in joint_tasks:
+            ww = w.foot * t.weight
+            for j in t.joints:
+                diag[j] += ww
+        if posture:
+            for j in self._act_list:
+                diag[j] += w.posture
+        for j in range(nv):
+            diag[j] += w.accel
+        for j in range(nv, n):
+            diag[j] = w.force
+        return np.array(diag)
 
     def _cost_general(self, q, v, ref, lay, torso_acc, TT, Tt0) -> None:
         """Cost with point or angle tasks (off-diagonal terms before the torque regulariser):
