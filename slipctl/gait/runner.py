@@ -419,7 +419,7 @@ def walk(
                 fell, fall_time, reason = True, t, f"simulation failed: {exc}"
                 break
             t_sim += time.perf_counter() - t0
-            if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            if not math.isfinite(float(q.sum()) + float(v.sum())):  # a NaN/inf anywhere
                 fell, fall_time, reason = True, t, "non-finite state"
                 break
             if bar is not None and k % 200 == 0:

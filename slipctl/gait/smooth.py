@@ -199,8 +199,15 @@ class SmoothWalkController:
         self.last: WbcCommand | None = None
         self.last_torso_acc = np.zeros(3)
         self.last_slip_sample: tuple[float, object] | None = None
-        self._err_int = np.zeros(3)
+        self._err_int = [0.0, 0.0, 0.0]
         self._t_prev: float | None = None
+        self._t_end = float(slip.t[-1])
+        self._weight = float(human.weight)
+        self._kp = tuple(float(k) for k in self.p.torso_kp)
+        self._kd = tuple(float(k) for k in self.p.torso_kd)
+        self._ki = tuple(float(k) for k in self.p.torso_ki)
+        self._ki_on = any(self._ki)
+        self._i_lim = tuple(self.p.torso_i_max / max(k, 1e-12) for k in self._ki)
 
     # ------------------------------------------------------------------ geometry helpers
     def _frame_offset(self, name: str) -> np.ndarray:
@@ -380,20 +387,28 @@ class SmoothWalkController:
         """Torques for the current tick."""
         p = self.p
         sched = self.schedule
-        s = self.slip.sample(min(t, float(self.slip.t[-1])))
+        s = self.slip.sample(min(t, self._t_end))
         self.last_slip_sample = (t, s)  # the runner logs the same sample (one per tick)
-        pos = np.array([s.pos[0], s.pos[1], 0.0])
-        vel = np.array([s.vel[0], s.vel[1], 0.0])
-        acc_ff = np.array([s.acc[0], s.acc[1], 0.0])
-        kp, kd = np.asarray(p.torso_kp), np.asarray(p.torso_kd)
-        torso_acc = acc_ff + kp * (pos - q[:3]) + kd * (vel - v[:3])
-        ki = np.asarray(p.torso_ki)
-        if ki.any():
+        # eqns 32-37 on plain floats (x, z, pitch; the SLIP's pitch, rate and acceleration 0),
+        # the same operations in the same order as the vector form
+        sp, sv, sa = s.pos, s.vel, s.acc
+        ref_p = (float(sp[0]), float(sp[1]), 0.0)
+        ref_v = (float(sv[0]), float(sv[1]), 0.0)
+        ref_a = (float(sa[0]), float(sa[1]), 0.0)
+        qb, vb = q[:3].tolist(), v[:3].tolist()
+        kp, kd, ki = self._kp, self._kd, self._ki
+        err = [ref_p[i] - qb[i] for i in range(3)]
+        acc = [ref_a[i] + kp[i] * err[i] + kd[i] * (ref_v[i] - vb[i]) for i in range(3)]
+        if self._ki_on:
+            ei = self._err_int
             if self._t_prev is not None and t > self._t_prev:
-                self._err_int += (pos - q[:3]) * (t - self._t_prev)
-            lim = p.torso_i_max / np.maximum(ki, 1e-12)
-            self._err_int = np.clip(self._err_int, -lim, lim)
-            torso_acc = torso_acc + ki * self._err_int
+                h = t - self._t_prev
+                ei = [ei[i] + err[i] * h for i in range(3)]
+            lim = self._i_lim
+            ei = [min(max(ei[i], -lim[i]), lim[i]) for i in range(3)]
+            self._err_int = ei
+            acc = [acc[i] + ki[i] * ei[i] for i in range(3)]
+        torso_acc = np.array(acc)
         self._t_prev = t
         self.last_torso_acc = torso_acc
         cps: list[ContactPoint] = []
@@ -403,9 +418,8 @@ class SmoothWalkController:
         stance_sides = [sched.stance_side] if sched.phase == "single" else list(SIDES)
         for side in SIDES:
             foot = self.feet[side]
-            c = contacts[side]
-            sph = {sp.name.split("_", 1)[1]: sp.normal_force for sp in c.spheres}
             if side in stance_sides and foot.swing is None:
+                sph = {sp.name.split("_", 1)[1]: sp.normal_force for sp in contacts[side].spheres}
                 if not foot.heel_on and not foot.meta_on:
                     foot.heel_on = True
                 if not foot.meta_on and sph.get("metatarsal", 0.0) > p.metatarsal_on_force:
@@ -421,7 +435,7 @@ class SmoothWalkController:
                 if t - foot.touchdown_t < 0.5:
                     fz_max = (
                         foot.load_force
-                        + self.human.weight * (t - foot.touchdown_t) / p.load_in_time
+                        + self._weight * (t - foot.touchdown_t) / p.load_in_time
                     )
                 if (
                     sched.phase == "double"
