@@ -647,3 +647,22 @@ def test_kernel_compiles_into_cache_and_can_be_disabled(tmp_path, monkeypatch):
     monkeypatch.setattr(ts.shutil, "which", lambda name: None)
     monkeypatch.setenv("SLIPCTL_CACHE_DIR", str(tmp_path / "empty"))
     assert ts._load_kernel() is None  # no compiler, nothing cached
+
+
+def test_copied_qp_builds_its_own_kernel_buffers():
+    """A deep copy (or pickle) of a solved QP does not share the kernel's raw buffers: both
+    solve the next tick alike and independently."""
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(47)
+    theta, alphas, lengths, A, b, w = random_double_stance(rng)
+    S = contact_map(theta, alphas, lengths)
+    qp = build_torque_sharing(4, 3, sharing_pairs=[(0, 1)], n_contacts=2)
+    r0 = qp.solve(A, b, sharing_weights=[w], contact_map=S, mu=1.0)
+    for twin in (copy.deepcopy(qp), pickle.loads(pickle.dumps(qp))):
+        assert twin._kern is None
+        r1 = twin.solve(A, b + 1.0, sharing_weights=[w], contact_map=S)
+        r2 = qp.solve(A, b + 1.0, sharing_weights=[w], contact_map=S)
+        np.testing.assert_array_equal(r1.u, r2.u)
+        assert np.max(np.abs(qp.solve(A, b, sharing_weights=[w], contact_map=S).u - r0.u)) == 0

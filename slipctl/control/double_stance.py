@@ -497,6 +497,13 @@ class DoubleStanceController:
         self._asm: _Assembler | None = None
         self._last_eval: tuple | None = None  # (q, v, cops, flat sides) of the last tick
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled assembler's buffers behind (raw pointers);
+        the copy builds its own at its first tick."""
+        state = self.__dict__.copy()
+        state["_asm"] = None
+        return state
+
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
         cop = measured_cop(contact_of(contacts, side))
         if cop is not None:

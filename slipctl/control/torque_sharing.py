@@ -750,6 +750,13 @@ class TorqueSharingQP:
         self.use_kernel = True
         self._kern: _KernelState | None = None
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled kernel's buffers behind (their addresses
+        are raw pointers into this object); the copy builds its own at its first solve."""
+        state = self.__dict__.copy()
+        state["_kern"] = None
+        return state
+
     # ------------------------------------------------------------------ slow-changing data
     def set_effort_weights(self, effort_weights) -> None:
         """Store the effort weights ``W > 0`` of ``1/2 sum W_k u_k^2`` [1/unit²] (copied)."""
