@@ -62,6 +62,7 @@ import ctypes
 import hashlib
 import math
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -429,11 +430,18 @@ _KERNEL: list = []  # [ctypes function or None], loaded once
 
 
 def _kernel_cache_dir(source: str = _KERNEL_SOURCE, name: str = "qp-kernel") -> Path:
-    """``$SLIPCTL_CACHE_DIR/<name>/<source hash>`` (default root ``~/.cache/slipctl``)."""
-    root = os.environ.get("SLIPCTL_CACHE_DIR") or os.path.join(
-        os.path.expanduser("~"), ".cache", "slipctl"
-    )
-    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+    """``$SLIPCTL_CACHE_DIR/<name>/<hash>`` (default root ``~/.cache/slipctl``, or the temp
+    folder without a home directory); the hash covers the source and the platform."""
+    root = os.environ.get("SLIPCTL_CACHE_DIR")
+    if not root:
+        home = os.path.expanduser("~")
+        root = (
+            os.path.join(home, ".cache", "slipctl")
+            if home != "~" and os.path.isdir(home)
+            else os.path.join(tempfile.gettempdir(), "slipctl-cache")
+        )
+    key = "\0".join((source, platform.system(), platform.machine()))
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     return Path(root) / name / digest
 
 
@@ -488,7 +496,8 @@ def _compile_c(source: str, name: str, symbol: str):
                 timeout=120,
             )
             os.replace(out, lib)  # atomic: a concurrent loader sees the old file or the new
-    fn = getattr(ctypes.CDLL(str(lib)), symbol)
+    # PyDLL: the call keeps the GIL (no release/reacquire per call; the C code calls no Python)
+    fn = getattr(ctypes.PyDLL(str(lib)), symbol)
     fn.argtypes = (ctypes.c_void_p,)
     fn.restype = ctypes.c_int
     return fn
