@@ -242,6 +242,33 @@ def test_sample_acceleration_is_rhs_and_consistent_with_velocity(geyer_traj):
         np.testing.assert_allclose(s.vel, fdx, atol=1e-7)
 
 
+@pytest.mark.parametrize("sliding", [False, True])
+def test_sample_many_is_bit_identical_to_sample(geyer_traj, sliding):
+    """The vectorised sampler reproduces sample() exactly: grid, random and event times."""
+    if sliding:
+        tr = simulate_slip(walk_params(), apex(WALK_APEX), n_steps=4)
+        assert tr.params.cop_velocity != 0.0
+    else:
+        tr = geyer_traj
+    rng = np.random.default_rng(11)
+    t_end = float(tr.t[-1])
+    times = np.concatenate(
+        [np.arange(0.0, t_end, 1e-3), rng.uniform(0.0, t_end, 200), [e.t for e in tr.events]]
+    )
+    many = tr.sample_many(times)
+    assert len(many) == times.size
+    for t, a in zip(times, many, strict=True):
+        b = tr.sample(float(t))
+        assert a.phase == b.phase
+        for fa, fb in zip(a[:5], b[:5], strict=True):
+            np.testing.assert_array_equal(fa, fb)
+    assert tr.sample_many([]) == []
+    with pytest.raises(ParameterError, match="times"):
+        tr.sample_many([0.0, t_end + 1.0])
+    with pytest.raises(ParameterError, match="times"):
+        tr.sample_many([math.nan])
+
+
 def test_grf_along_legs_and_balances_acceleration(geyer_traj):
     tr = geyer_traj
     p = tr.params

@@ -289,6 +289,9 @@ def walk(
             + 0.05
         )
     max_time = min(max_time, float(slip.t[-1]))
+    n_max = int(math.ceil(max_time / sim_dt))
+    if hasattr(ctrl, "precompute_reference"):  # the SLIP on the control grid, in one pass
+        ctrl.precompute_reference([k * sim_dt for k in range(0, n_max + 1, decim)])
     t_setup = time.perf_counter() - t_setup
     planning_setup = getattr(ctrl, "planning_time", 0.0)
 
@@ -312,7 +315,6 @@ def walk(
     )
     rec.declare("qp_iterations", "-", None, "controller solver iterations (0 if none)")
 
-    n_max = int(math.ceil(max_time / sim_dt))
     tau = np.zeros(human.nv)
     t_sim = t_ctrl = 0.0
     relaxed_ticks, was_relaxed = 0, False

@@ -202,6 +202,7 @@ class SmoothWalkController:
         self._err_int = [0.0, 0.0, 0.0]
         self._t_prev: float | None = None
         self._t_end = float(slip.t[-1])
+        self._reference: dict[float, object] = {}
         self._weight = float(human.weight)
         self._kp = tuple(float(k) for k in self.p.torso_kp)
         self._kd = tuple(float(k) for k in self.p.torso_kd)
@@ -383,11 +384,24 @@ class SmoothWalkController:
         self.planning_time += time.perf_counter() - t_plan
 
     # ------------------------------------------------------------------ control
+    def precompute_reference(self, times) -> None:
+        """Sample the SLIP at the control ticks ``times`` [s] in one pass
+        (:meth:`~slipctl.templates.slip.SlipTrajectory.sample_many`, bit-identical to
+        sampling each tick); :meth:`compute` then looks them up (other times are sampled on
+        demand). Counted as planning before the walk."""
+        t0 = time.perf_counter()
+        ts = [float(t) for t in times]
+        samples = self.slip.sample_many([min(t, self._t_end) for t in ts])
+        self._reference = dict(zip(ts, samples, strict=True))
+        self.planning_time += time.perf_counter() - t0
+
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, contacts) -> WbcCommand:
         """Torques for the current tick."""
         p = self.p
         sched = self.schedule
-        s = self.slip.sample(min(t, self._t_end))
+        s = self._reference.get(t)
+        if s is None:
+            s = self.slip.sample(min(t, self._t_end))
         self.last_slip_sample = (t, s)  # the runner logs the same sample (one per tick)
         # eqns 32-37 on plain floats (x, z, pitch; the SLIP's pitch, rate and acceleration 0),
         # the same operations in the same order as the vector form

@@ -77,11 +77,26 @@ def _generate_step_source() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _generate_state_step_source() -> str:
+    """``rk_state_step``: the stages and the new state of :func:`rk_step`, written by the same
+    generator term for term (so the arithmetic is identical), without the error estimate, for
+    arguments that may be NumPy arrays (many steps at once)."""
+    lines = _generate_step_source().split("\n")
+    head = "def rk_state_step(f, t, z0, z1, z2, z3, k0_0, k0_1, k0_2, k0_3, h):"
+    body = [ln for ln in lines[1:] if ln.startswith("    k") or ln.startswith("    n")]
+    body = [ln for ln in body if not ln.startswith(f"    k{_N_STAGES}_0")]
+    return "\n".join([head, *body, "    return n0, n1, n2, n3"]) + "\n"
+
+
 _ns: dict = {"sqrt": math.sqrt}
 exec(compile(_generate_step_source(), "<dop853-generated>", "exec"), _ns)  # noqa: S102
 #: ``rk_step(f, t, z0..z3, k0..k3, h, rtol, atol) -> (z_new0..3, k_new0..3, err_norm)``: one
 #: DOP853 step of length ``h`` from ``(t, z)`` with ``k = f(t, z)``; ``err_norm < 1`` accepts.
 rk_step: Callable = _ns["rk_step"]
+exec(compile(_generate_state_step_source(), "<dop853-generated>", "exec"), _ns)  # noqa: S102
+#: ``rk_state_step(f, t, z0..z3, k0..k3, h) -> (z_new0..3)``: the state of :func:`rk_step`
+#: with the same arithmetic; the arguments may be arrays (``f`` then works on arrays).
+rk_state_step: Callable = _ns["rk_state_step"]
 
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2

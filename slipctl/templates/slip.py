@@ -349,8 +349,11 @@ def liftoff_guard(params: SlipParameters, state: SlipState, leg: int) -> float:
 
 
 # ------------------------------------------------------------------ phase functions
-def _make_phase_functions(params: SlipParameters, t0: float, c_start: tuple[float, float]):
-    """RHS and guards of one continuous phase, written with plain floats for speed.
+def _make_phase_functions(
+    params: SlipParameters, t0: float, c_start: tuple[float, float], sqrt=math.sqrt
+):
+    """RHS and guards of one continuous phase, written with plain floats for speed
+    (``sqrt=np.sqrt``: the same functions on arrays of states).
 
     The contact point of stance leg ``i`` at time ``t`` is ``c_start[i] + v_cop (t - t0)``.
     Functions take ``(t, x, y, vx, vy)``. Returns ``(rhs, guards, legs)`` where ``guards`` maps
@@ -365,7 +368,6 @@ def _make_phase_functions(params: SlipParameters, t0: float, c_start: tuple[floa
     )
     km = k / m
     legs = tuple(i for i in (0, 1) if not math.isnan(c_start[i]))
-    sqrt = math.sqrt
 
     if len(legs) == 1:
         (s,) = legs
@@ -544,6 +546,80 @@ class SlipTrajectory:
         m = self.params.mass
         acc = np.array([f[:, 0].sum() / m, f[:, 1].sum() / m - self.params.gravity])
         return SlipSample(np.array(z[:2]), np.array(z[2:4]), acc, f, c, len(seg.legs))
+
+    def sample_many(self, times) -> list[SlipSample]:
+        """:meth:`sample` at each of ``times`` [s], bit-identical to calling it per time.
+
+        The DOP853 steps from the dense-output nodes are taken for all times of a phase at
+        once (the same generated arithmetic on arrays), so sampling a reference on a whole
+        control grid costs a few µs per time instead of one integrator step each (~50 µs).
+
+        Raises:
+            ParameterError: a time is non-finite or outside the simulated interval.
+        """
+        ts = np.asarray(times, dtype=float).ravel()
+        if ts.size == 0:
+            return []
+        t_lo, t_hi = self.segments[0].t0, self.segments[-1].t1
+        bad = ~np.isfinite(ts) | (ts < t_lo - 1e-12) | (ts > t_hi + 1e-12)
+        if bad.any():
+            raise ParameterError(
+                "times", float(ts[bad][0]), f"finite times in [{t_lo:g}, {t_hi:g}] s"
+            )
+        starts = np.array([sg.t0 for sg in self.segments])
+        iseg = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, len(self.segments) - 1)
+        out: list[SlipSample | None] = [None] * ts.size
+        p = self.params
+        m, g, v = p.mass, p.gravity, p.cop_velocity
+        for j in np.unique(iseg):
+            seg = self.segments[int(j)]
+            sel = np.flatnonzero(iseg == j)
+            sol = seg.sol
+            if not isinstance(sol, _StepDense):
+                for i in sel:
+                    out[i] = self.sample(float(ts[i]))
+                continue
+            tc = np.minimum(np.maximum(ts[sel], seg.t0), seg.t1)
+            node_t = np.asarray(sol.ts, dtype=float)
+            node = np.clip(np.searchsorted(node_t, tc, side="right") - 1, 0, len(node_t) - 1)
+            h = tc - node_t[node]
+            zs = np.asarray(sol.zs, dtype=float)[node]
+            ks = np.asarray(sol.ks, dtype=float)[node]
+            f_vec = _make_phase_functions(p, seg.t0, seg.contact_x0, sqrt=np.sqrt)[0]
+            with np.errstate(all="ignore"):
+                z_new = np.array(
+                    _dop853.rk_state_step(
+                        f_vec, node_t[node], *zs.T, *ks.T, h
+                    )
+                ).T
+            z_new = np.where((h == 0.0)[:, None], zs, z_new)
+            # contact points, leg forces (eqns 3-5) and accelerations (eqns 6-7): the
+            # arithmetic of sample() / leg_forces() on arrays
+            tt = ts[sel]
+            x, y = z_new[:, 0], z_new[:, 1]
+            c = np.stack([c0 + v * (tt - seg.t0) for c0 in seg.contact_x0], axis=1)
+            f = np.zeros((sel.size, 2, 2))
+            for leg in (0, 1):
+                if math.isnan(seg.contact_x0[leg]):
+                    continue
+                dx = x - c[:, leg]
+                r = np.sqrt(dx * dx + y * y)
+                sk = p.stiffness * (p.rest_length - r) / r
+                f[:, leg, 0] = sk * dx
+                f[:, leg, 1] = sk * y
+            ax = (f[:, 0, 0] + f[:, 1, 0]) / m
+            ay = (f[:, 0, 1] + f[:, 1, 1]) / m - g
+            n_legs = len(seg.legs)
+            for n, i in enumerate(sel):
+                out[i] = SlipSample(
+                    z_new[n, :2].copy(),
+                    z_new[n, 2:4].copy(),
+                    np.array((ax[n], ay[n])),
+                    f[n],
+                    c[n],
+                    n_legs,
+                )
+        return out  # type: ignore[return-value]
 
     def stride_normalised(self, leg: int = 0) -> tuple[float, float]:
         """``(t_start, t_end)`` [s] of the first full stride of ``leg`` (touchdown to touchdown)."""
