@@ -210,3 +210,25 @@ def test_simulator_bristle_matches_the_law(human):
     assert sim.bristle_deflection == (0.0,) * 4
     with pytest.raises(ParameterError, match="deflection"):
         sim.reset_contact_state([1.0, 0.0, 0.0, 0.0])
+
+
+def test_foot_normal_force_read_alone_equals_the_full_summary():
+    """The per-step normal-force read (only the f_z row) gives exactly the sum the full
+    summary forms, and that sum is the sphere detail's (positive normal forces only)."""
+    from slipctl.multibody.contact import SphereBuffer, foot_contacts_from_snapshot
+
+    names = ("left_heel", "left_metatarsal", "right_heel", "right_metatarsal")
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        arr = rng.uniform(-50.0, 400.0, (8, 4))
+        fast = foot_contacts_from_snapshot(SphereBuffer(names, arr.copy()), (0, 1), (2, 3))
+        full = foot_contacts_from_snapshot(SphereBuffer(names, arr.copy()), (0, 1), (2, 3))
+        for side, idx in (("left", (0, 1)), ("right", (2, 3))):
+            n_fast = fast[side].normal_force  # first read: the f_z row only
+            f = full[side].force  # first read: the whole summary
+            assert n_fast == full[side].normal_force == f[1]
+            expected = sum(max(arr[3, i], 0.0) for i in idx)
+            assert n_fast == pytest.approx(expected, rel=1e-15)
+            assert n_fast == pytest.approx(
+                sum(sp.normal_force for sp in full[side].spheres if sp.normal_force > 0), rel=1e-15
+            )

@@ -208,12 +208,19 @@ class SphereBuffer:
     f_x [N], f_z [N], p_x [m], p_z [m], slip [m/s], bristle [m]) with the sphere names,
     converted to tuples on the first read (shared by both feet)."""
 
-    __slots__ = ("names", "_arr", "_rows")
+    __slots__ = ("names", "_arr", "_rows", "_fz")
 
     def __init__(self, names: tuple[str, ...], arr: np.ndarray) -> None:
         self.names = names
         self._arr = arr
         self._rows: tuple | None = None
+        self._fz: list | None = None
+
+    def fz(self) -> list:
+        """The normal forces [N], one per sphere (only this row converted)."""
+        if self._fz is None:
+            self._fz = self._arr[3].tolist()
+        return self._fz
 
     def rows(self) -> tuple:
         """``(names, depth, volume, fx, fz, px, pz, slip, bristle)``, tuples per sphere."""
@@ -293,7 +300,19 @@ class FootContact:
     @property
     def normal_force(self) -> float:
         if self._n is None:
-            self._summarise()
+            snap = self._snap
+            if type(snap) is SphereBuffer:
+                # the sum of _summarise(), same terms in the same order, without converting
+                # the other rows (a gait schedule reads only this, every step)
+                fz = snap.fz()
+                n_tot = 0.0
+                for i in self._idx:
+                    fn = fz[i]
+                    if fn > 0.0:
+                        n_tot += fn
+                self._n = n_tot
+            else:
+                self._summarise()
         return self._n  # type: ignore[return-value]
 
     @property
