@@ -88,10 +88,13 @@ class SmoothParameters:
             one body weight per this time [s] (no impact spike from the rigid model; 0.05 ->
             0.12 s took the 20-step landing peak from 2.36 to 2.01 BW at 1.2 m/s and from
             2.48 to 2.19 BW at 1.3 m/s; 0.15 s: 1.73 BW at 1.2 but a 40 mm excursion at 1.3;
-            with the contact damping at 40/s, 0.12 -> 0.10 s took the stride-GRF correlation
-            with Winter from 0.898 to 0.909 at 1.2 m/s, 20 steps).
-        wbc: Whole-body QP settings (the contact-point damping ``contact_kd`` at 40/s instead
-            of the QP's 20/s: the landing peak at 1.3 m/s 1.65 -> 1.36 BW with load-in 0.09 s).
+            with the contact damping at 30/s, 0.12 -> 0.10 s took the stride-GRF correlation
+            with Winter from 0.898 to 0.904 at 1.2 m/s, 20 steps).
+        wbc: Whole-body QP settings. The contact-point damping ``contact_kd`` is 30/s instead
+            of the QP's 20/s: at 1.3 m/s, load-in 0.10 s, the 20-step landing peak is 1.79 BW
+            at 20/s, 1.42 at 30/s, 1.28 at 40/s; but at 40/s the walk with the simulated
+            segment masses ×0.9 (robustness battery) leaves the SLIP after one step, at 30/s
+            it completes 12.
     """
 
     torso_kp: tuple[float, float, float] = (100.0, 100.0, 400.0)
@@ -122,7 +125,7 @@ class SmoothParameters:
     max_swing_time: float = 0.7
     max_start_rate: float = 2.0
     load_in_time: float = 0.10
-    wbc: WbcParameters = field(default_factory=lambda: WbcParameters(contact_kd=40.0))
+    wbc: WbcParameters = field(default_factory=lambda: WbcParameters(contact_kd=30.0))
 
 
 @dataclass
