@@ -232,3 +232,14 @@ def test_foot_normal_force_read_alone_equals_the_full_summary():
             assert n_fast == pytest.approx(
                 sum(sp.normal_force for sp in full[side].spheres if sp.normal_force > 0), rel=1e-15
             )
+
+
+def test_sphere_normal_forces_equal_the_sphere_detail(human):
+    sim = Simulator(human, dt=2e-4)
+    q = human.standing_configuration(height_above_ground=-0.003)
+    c = sim.contacts(q, np.zeros(human.nv))
+    for side in ("left", "right"):
+        fast = c[side].sphere_normal_forces()
+        assert fast == {sp.name: sp.normal_force for sp in c[side].spheres}
+        assert sum(fast.values()) == pytest.approx(c[side].normal_force, rel=1e-15)
+        assert c[side].normal_force > 100.0  # loaded: the test compares real forces

@@ -421,7 +421,7 @@ def walk(
                 fell, fall_time, reason = True, t, f"simulation failed: {exc}"
                 break
             t_sim += time.perf_counter() - t0
-            if not math.isfinite(float(q.sum()) + float(v.sum())):  # a NaN/inf anywhere
+            if not math.isfinite(q.dot(q) + v.dot(v)):  # a NaN/inf anywhere
                 fell, fall_time, reason = True, t, "non-finite state"
                 break
             if bar is not None and k % 200 == 0:

@@ -386,6 +386,12 @@ class SmoothWalkController:
         self.schedule.set_expected_swing_time(duration)
         self.planning_time += time.perf_counter() - t_plan
 
+    def _pad_forces(self, contact) -> dict[str, float]:
+        """Measured normal force per pad of one foot by pad name (``heel``, ``metatarsal``) [N]."""
+        return {
+            name.split("_", 1)[1]: fn for name, fn in contact.sphere_normal_forces().items()
+        }
+
     # ------------------------------------------------------------------ control
     def precompute_reference(self, times) -> None:
         """Sample the SLIP at the control ticks ``times`` [s] in one pass
@@ -436,7 +442,7 @@ class SmoothWalkController:
         for side in SIDES:
             foot = self.feet[side]
             if side in stance_sides and foot.swing is None:
-                sph = {sp.name.split("_", 1)[1]: sp.normal_force for sp in contacts[side].spheres}
+                sph = self._pad_forces(contacts[side])
                 if not foot.heel_on and not foot.meta_on:
                     foot.heel_on = True
                 if not foot.meta_on and sph.get("metatarsal", 0.0) > p.metatarsal_on_force:

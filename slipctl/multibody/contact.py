@@ -331,6 +331,15 @@ class FootContact:
     def in_contact(self) -> bool:
         return self.normal_force > 0.0
 
+    def sphere_normal_forces(self) -> dict[str, float]:
+        """Normal force of each of this foot's spheres by name [N] (the ``normal_force``
+        of :attr:`spheres`, without building the per-sphere detail)."""
+        snap = self._snap
+        if type(snap) is SphereBuffer:
+            fz, names = snap.fz(), snap.names
+            return {names[i]: fz[i] for i in self._idx}
+        return {sp.name: sp.normal_force for sp in self.spheres}
+
     @property
     def spheres(self) -> tuple[SphereContact, ...]:
         if self._spheres is None:
