@@ -17,6 +17,8 @@ import numpy as np
 
 from .errors import ParameterError
 
+_F64 = np.dtype(np.float64)
+
 
 @dataclass(frozen=True)
 class Channel:
@@ -172,8 +174,15 @@ class LogRecorder:
                 "record", f"missing={missing} extra={extra}", "exactly the declared channels"
             )
         self._time.append(float(t))
+        rows = self._rows
         for k, v in values.items():
-            self._rows[k].append(np.array(v, dtype=float, copy=True))
+            tv = type(v)
+            if tv is float or tv is int:  # scalars stay Python numbers until finish()
+                rows[k].append(float(v))
+            elif tv is np.ndarray and v.dtype == _F64:
+                rows[k].append(v.copy())
+            else:
+                rows[k].append(np.array(v, dtype=float, copy=True))
 
     def event(self, t: float, kind: str, **info: Any) -> None:
         """Record a discrete event (touchdown, lift-off, fall, ...) at time ``t`` [s]."""
@@ -189,7 +198,7 @@ class LogRecorder:
         data = {}
         for k, rows in self._rows.items():
             if n:
-                data[k] = np.stack(rows[:n])
+                data[k] = np.stack(rows[:n]).astype(float, copy=False)
             else:
                 lab = self._channels[k].labels
                 data[k] = np.zeros((0, len(lab))) if lab else np.zeros(0)
