@@ -1,5 +1,7 @@
-"""20-step smooth walks at 1.2 and 1.3 m/s (slow): the acceptance figures that hold today
-stay held, and the ones that do not are bounded by the measured values (docs/walking.md)."""
+"""20-step smooth walks at 1.2 and 1.3 m/s (slow): issue 7's acceptance figures, on the
+nominal walk and on walks whose sensed joint state carries 1e-9 rad (rad/s) of noise — the walk
+is chaotic (a 1e-14 change in a torque moves its figures in the last digits after a few
+steps), so the figures must hold on neighbouring trajectories too, not only on one."""
 
 from __future__ import annotations
 
@@ -7,20 +9,30 @@ import pytest
 
 from slipctl.gait.metrics import walk_metrics
 from slipctl.gait.runner import walk
+from slipctl.gait.scenario import Scenario
+
+
+def _check_acceptance(m: dict) -> None:
+    assert m["steps_completed"] == 20 and m["fell"] is False
+    # steady state (from the third step): RMS < 5 mm, max < 20 mm, pitch within ±3°
+    assert m["torso_tracking_rms_m"] < 0.005
+    assert m["torso_tracking_max_m"] < 0.020
+    assert m["torso_pitch_max_deg"] < 3.0
+    assert m["torque_limit_exceeded"] is False
+    # per-foot vertical GRF: double-humped, no landing spike above 1.5 BW, Winter-like shape
+    assert m["grf_double_humped"] is True
+    assert m["impact_peak_bw"] <= 1.5
+    assert m["grf_vertical_corr_winter"] >= 0.9
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("speed", [1.2, 1.3])
 def test_twenty_steps_smooth(speed):
-    m = walk_metrics(walk(speed=speed, steps=20))
-    assert m["steps_completed"] == 20 and m["fell"] is False
-    # acceptance (SPEC): steady max distance < 20 mm, torso pitch within ±3°, torques within
-    assert m["torso_tracking_max_m"] < 0.020
-    assert m["torso_pitch_max_deg"] < 3.0
-    assert m["torque_limit_exceeded"] is False
-    assert m["grf_double_humped"] is True
-    # RMS < 5 mm, landing ≤ 1.5 BW, corr ≥ 0.9: met or nearly (1.2 / 1.3 m/s measured
-    # 4.9 / 3.8 mm, 1.22 / 1.55 BW, 0.898 / 0.920): no worse than measured plus a margin
-    assert m["torso_tracking_rms_m"] < 0.0055
-    assert m["impact_peak_bw"] < 1.7
-    assert m["grf_vertical_corr_winter"] > 0.88
+    _check_acceptance(walk_metrics(walk(speed=speed, steps=20)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed, seed", [(1.2, 1), (1.3, 2)])
+def test_twenty_steps_smooth_on_a_neighbouring_trajectory(speed, seed):
+    tiny = Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
+    _check_acceptance(walk_metrics(walk(speed=speed, steps=20, scenario=tiny)))
