@@ -644,7 +644,9 @@ def test_kernel_compiles_into_cache_and_can_be_disabled(tmp_path, monkeypatch):
     assert np.max(np.abs(res.u - closed_form(A, b, w))) < 1e-9
     monkeypatch.setattr(ts, "_KERNEL", [])
     monkeypatch.delenv("SLIPCTL_NO_CKERNEL")
-    monkeypatch.setattr(ts.shutil, "which", lambda name: None)
+    from slipctl import _ccompile
+
+    monkeypatch.setattr(_ccompile, "compiler", lambda: None)
     monkeypatch.setenv("SLIPCTL_CACHE_DIR", str(tmp_path / "empty"))
     assert ts._load_kernel() is None  # no compiler, nothing cached
 

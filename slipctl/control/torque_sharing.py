@@ -59,13 +59,7 @@ References:
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -73,6 +67,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
+from .. import _ccompile
 from .._validate import require_choice, require_int, require_positive
 from ..errors import ConfigurationError, NoSolutionFound, ParameterError
 
@@ -430,19 +425,8 @@ _KERNEL: list = []  # [ctypes function or None], loaded once
 
 
 def _kernel_cache_dir(source: str = _KERNEL_SOURCE, name: str = "qp-kernel") -> Path:
-    """``$SLIPCTL_CACHE_DIR/<name>/<hash>`` (default root ``~/.cache/slipctl``, or the temp
-    folder without a home directory); the hash covers the source and the platform."""
-    root = os.environ.get("SLIPCTL_CACHE_DIR")
-    if not root:
-        home = os.path.expanduser("~")
-        root = (
-            os.path.join(home, ".cache", "slipctl")
-            if home != "~" and os.path.isdir(home)
-            else os.path.join(tempfile.gettempdir(), "slipctl-cache")
-        )
-    key = "\0".join((source, platform.system(), platform.machine()))
-    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
-    return Path(root) / name / digest
+    """The folder of a kernel's build (:func:`slipctl._ccompile.library_path`)."""
+    return _ccompile.library_path(source, name, "lib.so").parent
 
 
 def _load_kernel():
@@ -455,49 +439,13 @@ def _load_kernel():
 
 
 def load_c_function(source: str, name: str, symbol: str):
-    """``int symbol(const uint64_t *ctx)`` from C ``source`` (ctypes), compiled with the system
-    ``cc`` (``-O2 -ffp-contract=off``, no fast-math) into :func:`_kernel_cache_dir` on first
-    use; ``None`` without a compiler, if compiling fails, or with ``SLIPCTL_NO_CKERNEL=1``."""
-    if os.environ.get("SLIPCTL_NO_CKERNEL", "") in ("1", "true", "yes"):
+    """``int symbol(const uint64_t *ctx)`` from C ``source`` (ctypes), compiled on first use by
+    :func:`slipctl._ccompile.load_library` (IEEE order, no fast-math); ``None`` without a
+    compiler, if compiling fails, or with ``SLIPCTL_NO_CKERNEL`` set."""
+    dll = _ccompile.load_library(source, name, f"lib{symbol}.so")
+    if dll is None:
         return None
-    try:
-        return _compile_c(source, name, symbol)
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
-def _compile_c(source: str, name: str, symbol: str):
-    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    folder = _kernel_cache_dir(source, name)
-    lib = folder / f"lib{symbol}.so"
-    if not lib.exists():
-        if cc is None:
-            return None
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src = Path(tmp) / f"{symbol}.c"
-            src.write_text(source)
-            out = Path(tmp) / f"lib{symbol}.so"
-            # no contraction (FMA) and no fast-math: IEEE operations in the written order
-            subprocess.run(
-                [
-                    cc,
-                    "-O2",
-                    "-ffp-contract=off",
-                    "-fPIC",
-                    "-shared",
-                    "-o",
-                    str(out),
-                    str(src),
-                    "-lm",
-                ],
-                check=True,
-                capture_output=True,
-                timeout=120,
-            )
-            os.replace(out, lib)  # atomic: a concurrent loader sees the old file or the new
-    # PyDLL: the call keeps the GIL (no release/reacquire per call; the C code calls no Python)
-    fn = getattr(ctypes.PyDLL(str(lib)), symbol)
+    fn = getattr(dll, symbol)
     fn.argtypes = (ctypes.c_void_p,)
     fn.restype = ctypes.c_int
     return fn
