@@ -111,24 +111,33 @@ def test_walk_knocked_over_stops_with_a_structured_result(limit_cycle):
 
 
 class _InterruptAfter:
-    """Wraps ``Simulator.step``: raises KeyboardInterrupt at call ``n`` (like a Ctrl-C)."""
+    """Wraps ``pin.aba`` as the simulator calls it (once per semi-implicit step, in
+    ``Simulator.step`` and in ``Simulator.step_many``'s block loop; nothing else in a walk
+    calls it): raises KeyboardInterrupt at call ``n``, i.e. in simulator step ``n`` (like a
+    Ctrl-C)."""
 
     def __init__(self, original, n: int):
         self.original, self.n, self.calls = original, n, 0
 
-    def __call__(self, sim, *args, **kwargs):
+    def __call__(self, *args, **kwargs):
         self.calls += 1
         if self.calls == self.n:
             raise KeyboardInterrupt
-        return self.original(sim, *args, **kwargs)
+        return self.original(*args, **kwargs)
+
+
+def _interrupt_simulator_step(monkeypatch, n: int) -> _InterruptAfter:
+    from slipctl.multibody import simulator
+
+    hook = _InterruptAfter(simulator.pin.aba, n)
+    monkeypatch.setattr(simulator.pin, "aba", hook)
+    return hook
 
 
 def test_interrupted_walk_keeps_its_result(monkeypatch, limit_cycle):
     from slipctl.gait.runner import walk
-    from slipctl.multibody.simulator import Simulator
 
-    hook = _InterruptAfter(Simulator.step, 1000)
-    monkeypatch.setattr(Simulator, "step", lambda self, *a, **k: hook(self, *a, **k))
+    hook = _interrupt_simulator_step(monkeypatch, 1000)
     with pytest.raises(KeyboardInterrupt) as info:
         walk(steps=4, limit_cycle=limit_cycle)
     exc = info.value
@@ -140,6 +149,7 @@ def test_interrupted_walk_keeps_its_result(monkeypatch, limit_cycle):
     # the log ends at the last controller sample before the interrupted step
     assert r.log.time[-1] == pytest.approx(math.floor(999 * dt / dtc + 1e-9) * dtc, abs=1e-9)
     assert r.log.events_of("interrupted")
+    assert hook.calls == 1000  # the block stopped at the interrupted step
 
 
 @pytest.mark.slow
@@ -148,10 +158,8 @@ def test_interrupted_walk_command_writes_outputs(monkeypatch, tmp_path):
     complete (the JSON parses, the NPZ loads), no temporary files left behind."""
     from slipctl import cli
     from slipctl.io.gaitlog import read_gaitlog
-    from slipctl.multibody.simulator import Simulator
 
-    hook = _InterruptAfter(Simulator.step, 1500)
-    monkeypatch.setattr(Simulator, "step", lambda self, *a, **k: hook(self, *a, **k))
+    _interrupt_simulator_step(monkeypatch, 1500)
     code = cli.main(["walk", "--steps", "4", "--out", str(tmp_path), "--quiet"])
     assert code == 130
     files = sorted(p.name for p in tmp_path.iterdir())

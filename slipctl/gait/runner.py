@@ -318,7 +318,10 @@ def walk(
     tau = np.zeros(human.nv)
     t_sim = t_ctrl = 0.0
     relaxed_ticks, was_relaxed = 0, False
+    # contacts: the FootContacts of the last step (built on demand from the simulator's
+    # block, None until read); f_left/f_right its normal forces [N], read every step
     contacts = sim.contacts(q, v)
+    f_left, f_right = contacts.left.normal_force, contacts.right.normal_force
     fell, fall_time, reason = False, math.nan, ""
     bar = None
     if progress:
@@ -342,11 +345,20 @@ def walk(
     cmd_acc = np.zeros(3)
     pred_acc = np.zeros(3)
     iters = 0
+    # the simulator steps of one control period run in one Simulator.step_many call (the
+    # torque is held); the loop below then walks through them one step at a time exactly as
+    # if each had been a Simulator.step call (schedule, events, stop rules at the same step)
+    blk = None
+    blk_q = blk_v = blk_f = ()
+    blk_n = blk_check = j = 0
+    perf = time.perf_counter
     try:
         for k in range(n_max + 1):
             t = k * sim_dt
-            ev = schedule.update(t, contacts.left.normal_force, contacts.right.normal_force)
+            ev = schedule.update(t, f_left, f_right)
             if ev is not None:
+                if contacts is None:
+                    contacts = blk.contacts(j - 1)
                 rec.event(ev.t, ev.kind, side=ev.side)
                 why = ctrl.on_event(ev, t, q, v, contacts)
                 if why:
@@ -354,15 +366,18 @@ def walk(
                     break
                 if ev.kind == "touchdown" and schedule.steps >= steps and done_at == math.inf:
                     done_at = t + ds_time + 0.05
-            if k % decim == 0:
-                t0 = time.perf_counter()
+            tick = k % decim == 0
+            if tick:
+                if contacts is None:
+                    contacts = blk.contacts(j - 1)
+                t0 = perf()
                 try:
                     qm, vm = (q, v) if sensor is None else sensor(q, v)
                     cmd = ctrl.compute(t, qm, vm, contacts)
                 except NoSolutionFound as exc:
                     fell, fall_time, reason = True, t, f"controller failed: {exc}"
                     break
-                t_ctrl += time.perf_counter() - t0
+                t_ctrl += perf() - t0
                 # The whole-body QP's documented relaxation (joint-limit rows, then torque rows
                 # dropped and the torques clipped) is recorded: an event when it starts.
                 relaxed = str(getattr(cmd, "status", "")).endswith("_RELAXED")
@@ -414,14 +429,27 @@ def walk(
                     break
             if t >= done_at or k == n_max:
                 break
-            t0 = time.perf_counter()
-            try:
-                q, v, contacts = sim.step(q, v, tau, t)
-            except SlipctlError as exc:
+            if tick:  # the torque is held until the next tick: its steps in one call
+                t0 = perf()
+                try:
+                    blk = sim.step_many(q, v, tau, min(decim, n_max - k), k0=k)
+                except SlipctlError as exc:
+                    fell, fall_time, reason = True, t, f"simulation failed: {exc}"
+                    break
+                t_sim += perf() - t0
+                blk_q, blk_v, blk_f = blk.q, blk.v, blk.normal_forces.tolist()
+                blk_n, blk_check, j = blk.steps, blk.check_from, 0
+            if j == blk_n:  # this step raised in the block (Ctrl-C or a simulator error)
+                exc = blk.error
+                if not isinstance(exc, SlipctlError):
+                    raise exc  # KeyboardInterrupt
                 fell, fall_time, reason = True, t, f"simulation failed: {exc}"
                 break
-            t_sim += time.perf_counter() - t0
-            if not math.isfinite(q.dot(q) + v.dot(v)):  # a NaN/inf anywhere
+            q, v = blk_q[j], blk_v[j]
+            f_left, f_right = blk_f[j]
+            contacts = None
+            j += 1
+            if j > blk_check and not math.isfinite(q.dot(q) + v.dot(v)):  # a NaN/inf anywhere
                 fell, fall_time, reason = True, t, "non-finite state"
                 break
             if bar is not None and k % 200 == 0:

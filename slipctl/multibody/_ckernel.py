@@ -27,6 +27,10 @@ Table layouts (built by the simulator, read here):
   (n_members, members..., n_cols, cols...); n_mf midfoot v indices; n_body, then n_body ×
   (column, rotation sign ±1) of the joints whose origins must stay above the ground; nv ×
   (type: 0 prismatic x, 1 prismatic z, 2 revolute y; rotation sign ±1).
+* ``ctx[9]``: the record table of :meth:`Simulator.step_many` (``slip_euler_rec``): row
+  buffer address, next row, row length, n_left, n_right, the left then the right sphere
+  indices; a row is q, v after the step, the 8 × n sphere rows of its evaluation, and the
+  left and right normal forces.
 * ``ctx[8]``: 0 (read ``J`` = data.J, after ``pin.computeJointJacobians``) or the address of
   nv uint64 addresses, the world translation of each v index's joint in data.oMi (the
   kernel forms the Jacobian rows itself after ``pin.forwardKinematics``, 0.6 µs cheaper).
@@ -267,6 +271,43 @@ int slip_euler(const uint64_t *ctx)
     if (q[iz] < dt[14] || fabs(q[ip]) > dt[15]) return 2;
     return 0;
 }
+
+/* slip_euler, then one record row of the step: the state after it (q, v), the per-sphere
+   rows 0..7 of the evaluation the step used (the contact snapshot at its start) and the two
+   feet's normal forces (the sums of FootContact.normal_force: positive f_z only, in sphere
+   order from 0.0). ctx[9] is the record table (uint64): row buffer address, next row (advanced
+   here), row length, n_left, n_right, left sphere indices, right sphere indices. Returns the
+   code of slip_euler, plus 4 when a state entry is non-finite or |x| >= 1e150 (its squares
+   could overflow). */
+int slip_euler_rec(const uint64_t *ctx)
+{
+    uint64_t *rt = (uint64_t *)(uintptr_t)ctx[9];
+    const double *x = (const double *)(uintptr_t)ctx[1];
+    const double *sph = (const double *)(uintptr_t)ctx[3];
+    const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
+    const int nv = it[0], n = it[2];
+    const int nl = (int)rt[3], nr = (int)rt[4];
+    double *row = (double *)(uintptr_t)rt[0] + rt[1] * rt[2];
+    double fl = 0.0, fr = 0.0;
+    int code = slip_euler(ctx), k;
+    for (k = 0; k < 2 * nv; k++) {
+        row[k] = x[k];
+        if (!(fabs(x[k]) < 1e150)) code |= 4;
+    }
+    for (k = 0; k < 8 * n; k++) row[2 * nv + k] = sph[k];
+    for (k = 0; k < nl; k++) {
+        const double fn = sph[3 * n + (int)rt[5 + k]];
+        if (fn > 0.0) fl += fn;
+    }
+    for (k = 0; k < nr; k++) {
+        const double fn = sph[3 * n + (int)rt[5 + nl + k]];
+        if (fn > 0.0) fr += fn;
+    }
+    row[2 * nv + 8 * n] = fl;
+    row[2 * nv + 8 * n + 1] = fr;
+    rt[1] += 1;
+    return code;
+}
 """
 
 _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-std=c99")
@@ -314,9 +355,8 @@ def _compile(lib: Path) -> bool:
 
 
 def load() -> tuple | None:
-    """``(slip_eval, slip_euler, slip_finish, slip_checked_eval, dll)``: ctypes functions of
-    one ``uint64*``
-    argument (the simulator's address table), or None.
+    """``(slip_eval, slip_euler, slip_finish, slip_checked_eval, slip_euler_rec, dll)``:
+    ctypes functions of one ``uint64*`` argument (the simulator's address table), or None.
 
     None when ``SLIPCTL_NO_CKERNEL`` is set to a non-empty value other than ``0``, when no C
     compiler is found, or when compiling/loading fails (then the pure-Python path runs).
@@ -336,7 +376,8 @@ def load() -> tuple | None:
     except OSError:
         return None
     fns = []
-    for name in ("slip_eval", "slip_euler", "slip_finish", "slip_checked_eval"):
+    for name in ("slip_eval", "slip_euler", "slip_finish", "slip_checked_eval",
+                 "slip_euler_rec"):
         f = getattr(dll, name)
         f.argtypes = [ctypes.c_void_p]
         f.restype = ctypes.c_int if name != "slip_finish" else None

@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._validate import require_choice, require_int, require_positive, require_range
-from ..errors import ParameterError, RunInterrupted
+from ..errors import ParameterError, RunInterrupted, SlipctlError
 from ..log import GaitLog, LogRecorder
 from . import _ckernel
 from .contact import (
@@ -106,6 +106,54 @@ class SimulationResult:
     last_q: np.ndarray
     last_v: np.ndarray
     steps: int
+
+
+def _first_large(q: np.ndarray, v: np.ndarray) -> int:
+    """Index of the first row of ``(q, v)`` with a non-finite entry or one of magnitude >=
+    1e150 (whose square may overflow); the row count if none."""
+    big = (~(np.abs(np.hstack((q, v))) < 1e150)).any(axis=1)
+    return int(np.argmax(big)) if big.any() else q.shape[0]
+
+
+class StepBlock:
+    """What :meth:`Simulator.step_many` returns: ``steps`` steps with the torque held.
+
+    Attributes:
+        steps: Steps taken (the ``n`` asked for, fewer if the block ended early).
+        q, v: (steps, nv) states after each step ([m], [rad]; [m/s], [rad/s]); row ``j`` is
+            what the ``j``-th :meth:`Simulator.step` returned.
+        normal_forces: (steps, 2) left and right foot normal forces [N] of each step's
+            contact snapshot (``contacts(j).left.normal_force``, the same doubles).
+        error: None, or the exception raised by step ``steps`` (a
+            :class:`~slipctl.errors.SlipctlError` or ``KeyboardInterrupt``), which was not
+            taken.
+        check_from: Index of the first state that may be non-finite or hold an entry of
+            magnitude >= 1e150 (``steps`` if none): the states before it are finite and so
+            are their squared norms.
+    """
+
+    __slots__ = ("steps", "q", "v", "normal_forces", "error", "check_from", "_rows", "_feet",
+                 "_names", "_left", "_right")
+
+    def __init__(self, steps: int, q: np.ndarray, v: np.ndarray, normal_forces: np.ndarray,
+                 error: BaseException | None, check_from: int, rows: np.ndarray | None,
+                 feet: tuple[FootContacts, ...] | None, names: tuple[str, ...],
+                 left: tuple[int, ...], right: tuple[int, ...]) -> None:
+        self.steps = steps
+        self.q, self.v, self.normal_forces = q, v, normal_forces
+        self.error, self.check_from = error, check_from
+        self._rows, self._feet = rows, feet
+        self._names, self._left, self._right = names, left, right
+
+    def contacts(self, j: int) -> FootContacts:
+        """The contact state at the start of step ``j`` (what that :meth:`Simulator.step`
+        returned), built on demand."""
+        if self._feet is not None:
+            return self._feet[j]
+        if not -self.steps <= j < self.steps:
+            raise IndexError(f"step {j} of a block of {self.steps}")
+        snap = SphereBuffer(self._names, self._rows[j])  # type: ignore[index]
+        return foot_contacts_from_snapshot(snap, self._left, self._right)
 
 
 class Simulator:
@@ -264,7 +312,8 @@ class Simulator:
     #: Attributes that hold raw buffer addresses or ctypes functions: rebuilt, not copied.
     _KERNEL_ATTRS = ("_kern", "_keval", "_keuler", "_kfinish", "_kcheck", "_ctx", "_ctx_p",
                      "_org", "_kin", "_itab", "_dtab", "_ddq", "_x", "_xq", "_xv", "_xt",
-                     "_out", "_tcb", "_J")
+                     "_out", "_tcb", "_J", "_keulerrec", "_rect", "_chunk", "_crow",
+                     "_chunk_buf")
 
     def __getstate__(self) -> dict:
         """Copy/pickle support: the kernel's address table would point into the original's
@@ -291,6 +340,8 @@ class Simulator:
         self._xq, self._xv, self._xt = self._x[:nv], self._x[nv : 2 * nv], self._x[2 * nv :]
         self._out = np.zeros(nv)  # generalised force passed to pin.aba
         self._tcb = np.zeros(nv + 1)  # contact torques + any-contact flag
+        self._chunk: tuple | None = None  # step_many's record rows (kernel path)
+        self._crow = 0
         kern = _ckernel.load() if self.ground_height is None else None
         if kern is None or max(m.njoints, n) > _ckernel.MAX_JOINTS:
             self._kern = None
@@ -350,11 +401,16 @@ class Simulator:
         if ddq.flags["OWNDATA"]:  # pragma: no cover - binding behaviour changed
             raise RuntimeError("pin data.ddq is not a view")
         self._ddq = ddq
+        # step_many's record table (slip_euler_rec): row buffer, next row, row length, feet
+        self._rect = np.array(
+            [0, 0, 2 * nv + 8 * n + 2, len(self._left_idx), len(self._right_idx),
+             *self._left_idx, *self._right_idx], dtype=np.uint64)
         bufs = (self._J, self._x, self._out, self._sph, self._dtab, self._itab, ddq, self._tcb)
-        self._ctx = np.array([b.ctypes.data for b in bufs] + [0], dtype=np.uint64)
+        self._ctx = np.array([b.ctypes.data for b in bufs] + [0, self._rect.ctypes.data],
+                             dtype=np.uint64)
         self._ctx_p = self._ctx.ctypes.data
         self._kern = kern
-        self._keval, self._keuler, self._kfinish, self._kcheck = kern[:4]
+        self._keval, self._keuler, self._kfinish, self._kcheck, self._keulerrec = kern[:5]
         self._kin = pin.computeJointJacobians  # what the kernel needs before slip_eval
         if types is not None and len(types) == nv:
             self._setup_kernel_origins(types)
@@ -739,6 +795,149 @@ class Simulator:
         else:
             q1, v1 = self._step_raw(q, v, tau, t, self.dt)
         return q1, v1, contacts
+
+    #: Rows of one record buffer of :meth:`step_many` (blocks are views into it; a new buffer
+    #: is allocated when it is full, so a returned block is never overwritten).
+    _CHUNK_ROWS = 2048
+
+    def step_many(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        n: int,
+        t0: float = 0.0,
+        k0: int | None = None,
+    ) -> StepBlock:
+        """Advance ``n`` steps of ``dt`` [s] with the torque ``tau`` held (a zero-order hold).
+
+        The same doubles as ``n`` calls of :meth:`step` (``tests/test_step_many.py``). With the
+        compiled kernel, semi-implicit Euler and no ``external_wrench`` the steps run in one
+        tight loop (per step: ``pin.forwardKinematics``, the kernel's contact evaluation,
+        ``pin.aba``, the kernel's Euler update, which also records the step); otherwise it is a
+        loop over :meth:`step`.
+
+        Args:
+            q, v: State at the start (nq,), (nv,).
+            tau: Joint torques (nv,) [N·m], zeros on the base, held over the ``n`` steps.
+            n: Number of steps, >= 1.
+            t0: Time of the first step [s]; step ``j`` is at ``t0 + j dt`` (for
+                ``external_wrench``).
+            k0: If given, step ``j`` is at ``(k0 + j) dt`` instead (the time grid ``t_k = k dt``
+                of a fixed-step loop, the same doubles; ``t0`` is then ignored).
+
+        Returns:
+            :class:`StepBlock`: the state after each step, each step's contact snapshot
+            (what :meth:`step` returns: the contacts at the step's start) and its feet's
+            normal forces [N]. The block ends early after a step that leaves a non-finite
+            state, or when a later step raises a :class:`~slipctl.errors.SlipctlError` or is
+            interrupted (Ctrl-C): ``error`` then holds the exception of that step (not taken).
+
+        Raises:
+            ParameterError: bad ``n``, state or torque (as :meth:`step`); an exception of the
+                first step propagates.
+        """
+        if type(n) is not int or n < 1:
+            n = require_int("n", n, 1)
+        if self._kern is None or self.integrator != "semi_implicit" or (
+            self.external_wrench is not None
+        ):
+            return self._step_many_loop(q, v, tau, n, t0, k0)
+        if not (
+            type(q) is _ND
+            and type(v) is _ND
+            and type(tau) is _ND
+            and q.shape == self._shape
+            and v.shape == self._shape
+            and tau.shape == self._shape
+            and q.dtype is _F64
+            and v.dtype is _F64
+            and tau.dtype is _F64
+        ):
+            q, v, tau = self._check_state(q, v, tau)
+        chunk = self._chunk
+        if chunk is None or self._crow + n > chunk[0].shape[0]:
+            chunk = self._new_chunk(max(n, self._CHUNK_ROWS))
+        r0 = self._crow
+        rt = self._rect
+        rt[1] = r0
+        m, d, ctx = self.model, self.data, self._ctx_p
+        kin, keval, keuler, aba = self._kin, self._keval, self._keulerrec, pin.aba
+        xq, xv, out = self._xq, self._xv, self._out
+        xq[:] = q
+        xv[:] = v
+        self._xt[:] = tau
+        dtab = self._dtab
+        dtab[7] = self._hb = self.dt
+        dtab[13] = self.dt
+        # first step: the kernel checks finiteness and the zero base torque (as step())
+        kin(m, d, xq)
+        if self._kcheck(ctx) < 0:
+            self._check_state(q, v, tau)  # raises the precise error
+        aba(m, d, xq, xv, out)
+        code = keuler(ctx)
+        flags = code
+        error = None
+        j = 1
+        try:
+            while j < n and not code & 1:
+                kin(m, d, xq)
+                keval(ctx)
+                aba(m, d, xq, xv, out)
+                code = keuler(ctx)
+                flags |= code
+                j += 1
+        except KeyboardInterrupt as exc:  # Ctrl-C between two steps: the block so far
+            error = exc
+        steps = int(rt[1]) - r0
+        self._crow = r0 + steps
+        cq, cv, cs, cf = chunk
+        r1 = r0 + steps
+        # a large or non-finite entry somewhere (the kernel's flag): say from which step
+        check_from = _first_large(cq[r0:r1], cv[r0:r1]) if flags & 4 else steps
+        return StepBlock(steps, cq[r0:r1], cv[r0:r1], cf[r0:r1], error, check_from,
+                         cs[r0:r1], None, self._names, self._left_idx, self._right_idx)
+
+    def _new_chunk(self, rows: int) -> tuple:
+        nv, n = self.model.nv, len(self._geom)
+        buf = np.empty((rows, int(self._rect[2])))
+        s = buf[:, 2 * nv : 2 * nv + 8 * n].reshape(rows, 8, n)
+        if not np.shares_memory(s, buf):  # pragma: no cover - numpy copied the slice
+            raise RuntimeError("record rows are not a view")
+        chunk = (buf[:, :nv], buf[:, nv : 2 * nv], s, buf[:, 2 * nv + 8 * n :])
+        self._rect[0] = buf.ctypes.data
+        self._chunk, self._crow = chunk, 0
+        self._chunk_buf = buf  # keeps the address valid
+        return chunk
+
+    def _step_many_loop(
+        self, q: Any, v: Any, tau: Any, n: int, t0: float, k0: int | None
+    ) -> StepBlock:
+        """:meth:`step_many` as a loop over :meth:`step` (any integrator, push, terrain)."""
+        qs, vs, feet, forces = [], [], [], []
+        error = None
+        dt = self.dt
+        for j in range(n):
+            tj = t0 + j * dt if k0 is None else (k0 + j) * dt
+            try:
+                q, v, c = self.step(q, v, tau, tj)
+            except (SlipctlError, KeyboardInterrupt) as exc:
+                if j == 0:
+                    raise
+                error = exc
+                break
+            qs.append(q)
+            vs.append(v)
+            feet.append(c)
+            forces.append((c.left.normal_force, c.right.normal_force))
+            if not (np.isfinite(q).all() and np.isfinite(v).all()):
+                break
+        nv = self.model.nv
+        qa = np.array(qs).reshape(len(qs), nv)
+        va = np.array(vs).reshape(len(vs), nv)
+        fa = np.array(forces, dtype=float).reshape(len(forces), 2)
+        return StepBlock(len(qs), qa, va, fa, error, _first_large(qa, va), None, tuple(feet),
+                         self._names, self._left_idx, self._right_idx)
 
     # Dormand-Prince 5(4) coefficients
     _C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
