@@ -318,8 +318,8 @@ def walk(
     tau = np.zeros(human.nv)
     t_sim = t_ctrl = 0.0
     relaxed_ticks, was_relaxed = 0, False
-    # contacts: the FootContacts of the last step (built on demand from the simulator's
-    # block, None until read); f_left/f_right its normal forces [N], read every step
+    # q, v, contacts: the state after the last step and its FootContacts (None: not read
+    # from the simulator's block yet, see below); f_left/f_right the normal forces [N]
     contacts = sim.contacts(q, v)
     f_left, f_right = contacts.left.normal_force, contacts.right.normal_force
     fell, fall_time, reason = False, math.nan, ""
@@ -357,8 +357,8 @@ def walk(
             t = k * sim_dt
             ev = schedule.update(t, f_left, f_right)
             if ev is not None:
-                if contacts is None:
-                    contacts = blk.contacts(j - 1)
+                if contacts is None:  # the last step's state and contacts, read now
+                    q, v, contacts = blk_q[j - 1], blk_v[j - 1], blk.contacts(j - 1)
                 rec.event(ev.t, ev.kind, side=ev.side)
                 why = ctrl.on_event(ev, t, q, v, contacts)
                 if why:
@@ -369,7 +369,7 @@ def walk(
             tick = k % decim == 0
             if tick:
                 if contacts is None:
-                    contacts = blk.contacts(j - 1)
+                    q, v, contacts = blk_q[j - 1], blk_v[j - 1], blk.contacts(j - 1)
                 t0 = perf()
                 try:
                     qm, vm = (q, v) if sensor is None else sensor(q, v)
@@ -437,7 +437,7 @@ def walk(
                     fell, fall_time, reason = True, t, f"simulation failed: {exc}"
                     break
                 t_sim += perf() - t0
-                blk_q, blk_v, blk_f = blk.q, blk.v, blk.normal_forces.tolist()
+                blk_q, blk_v, blk_f = blk.q, blk.v, blk.normal_force_pairs
                 blk_n, blk_check, j = blk.steps, blk.check_from, 0
             if j == blk_n:  # this step raised in the block (Ctrl-C or a simulator error)
                 exc = blk.error
@@ -445,13 +445,15 @@ def walk(
                     raise exc  # KeyboardInterrupt
                 fell, fall_time, reason = True, t, f"simulation failed: {exc}"
                 break
-            q, v = blk_q[j], blk_v[j]
+            # this step's state, contacts: read from the block when needed (contacts None)
             f_left, f_right = blk_f[j]
             contacts = None
             j += 1
-            if j > blk_check and not math.isfinite(q.dot(q) + v.dot(v)):  # a NaN/inf anywhere
-                fell, fall_time, reason = True, t, "non-finite state"
-                break
+            if j > blk_check:  # the block's flag: this state may be non-finite
+                q, v = blk_q[j - 1], blk_v[j - 1]
+                if not math.isfinite(q.dot(q) + v.dot(v)):  # a NaN/inf anywhere
+                    fell, fall_time, reason = True, t, "non-finite state"
+                    break
             if bar is not None and k % 200 == 0:
                 bar.update(200)
     except KeyboardInterrupt:

@@ -29,8 +29,8 @@ Table layouts (built by the simulator, read here):
   (type: 0 prismatic x, 1 prismatic z, 2 revolute y; rotation sign ±1).
 * ``ctx[9]``: the record table of :meth:`Simulator.step_many` (``slip_euler_rec``): row
   buffer address, next row, row length, n_left, n_right, the left then the right sphere
-  indices; a row is q, v after the step, the 8 × n sphere rows of its evaluation, and the
-  left and right normal forces.
+  indices; a row is q, v after the step, the 8 × n sphere rows of its evaluation, and per
+  foot (left, right) its force (f_x, normal force) and centre of pressure (x, z).
 * ``ctx[8]``: 0 (read ``J`` = data.J, after ``pin.computeJointJacobians``) or the address of
   nv uint64 addresses, the world translation of each v index's joint in data.oMi (the
   kernel forms the Jacobian rows itself after ``pin.forwardKinematics``, 0.6 µs cheaper).
@@ -273,12 +273,13 @@ int slip_euler(const uint64_t *ctx)
 }
 
 /* slip_euler, then one record row of the step: the state after it (q, v), the per-sphere
-   rows 0..7 of the evaluation the step used (the contact snapshot at its start) and the two
-   feet's normal forces (the sums of FootContact.normal_force: positive f_z only, in sphere
-   order from 0.0). ctx[9] is the record table (uint64): row buffer address, next row (advanced
-   here), row length, n_left, n_right, left sphere indices, right sphere indices. Returns the
-   code of slip_euler, plus 4 when a state entry is non-finite or |x| >= 1e150 (its squares
-   could overflow). */
+   rows 0..7 of the evaluation the step used (the contact snapshot at its start), then per
+   foot (left, right) what FootContact._summarise forms (same terms, same order, from 0.0):
+   force (f_x of all spheres, normal force = f_z > 0 only) and centre of pressure
+   (sum f_z p / normal force, NaN unloaded): fx, n, cop_x, cop_z. ctx[9] is the record
+   table (uint64): row buffer address, next row (advanced here), row length, n_left,
+   n_right, left sphere indices, right sphere indices. Returns the code of slip_euler, plus
+   4 when a state entry is non-finite or |x| >= 1e150 (its square could overflow). */
 int slip_euler_rec(const uint64_t *ctx)
 {
     uint64_t *rt = (uint64_t *)(uintptr_t)ctx[9];
@@ -286,25 +287,35 @@ int slip_euler_rec(const uint64_t *ctx)
     const double *sph = (const double *)(uintptr_t)ctx[3];
     const int32_t *it = (const int32_t *)(uintptr_t)ctx[5];
     const int nv = it[0], n = it[2];
-    const int nl = (int)rt[3], nr = (int)rt[4];
     double *row = (double *)(uintptr_t)rt[0] + rt[1] * rt[2];
-    double fl = 0.0, fr = 0.0;
-    int code = slip_euler(ctx), k;
+    double *sums = row + 2 * nv + 8 * n;
+    const double *fxl = sph + 2 * n, *fzl = sph + 3 * n, *pxl = sph + 4 * n, *pzl = sph + 5 * n;
+    const uint64_t *idx = rt + 5;
+    int code = slip_euler(ctx), k, side;
     for (k = 0; k < 2 * nv; k++) {
         row[k] = x[k];
         if (!(fabs(x[k]) < 1e150)) code |= 4;
     }
     for (k = 0; k < 8 * n; k++) row[2 * nv + k] = sph[k];
-    for (k = 0; k < nl; k++) {
-        const double fn = sph[3 * n + (int)rt[5 + k]];
-        if (fn > 0.0) fl += fn;
+    for (side = 0; side < 2; side++) {
+        const int ns = (int)rt[3 + side];
+        double nt = 0.0, fx = 0.0, mx = 0.0, mz = 0.0;
+        for (k = 0; k < ns; k++) {
+            const int i = (int)idx[k];
+            const double fn = fzl[i];
+            if (fn > 0.0) {
+                nt += fn;
+                mx += fn * pxl[i];
+                mz += fn * pzl[i];
+            }
+            fx += fxl[i];
+        }
+        sums[4 * side] = fx;
+        sums[4 * side + 1] = nt;
+        sums[4 * side + 2] = nt > 0.0 ? mx / nt : NAN;
+        sums[4 * side + 3] = nt > 0.0 ? mz / nt : NAN;
+        idx += ns;
     }
-    for (k = 0; k < nr; k++) {
-        const double fn = sph[3 * n + (int)rt[5 + nl + k]];
-        if (fn > 0.0) fr += fn;
-    }
-    row[2 * nv + 8 * n] = fl;
-    row[2 * nv + 8 * n + 1] = fr;
     rt[1] += 1;
     return code;
 }

@@ -279,6 +279,28 @@ class FootContact:
         foot._idx = idx
         return foot
 
+    @classmethod
+    def _from_summary(
+        cls,
+        side: str,
+        snap: SphereBuffer,
+        idx: tuple[int, ...],
+        summary: np.ndarray,
+        normal_force: float,
+    ) -> FootContact:
+        """Foot whose sums are already formed (the simulator's block kernel, the terms and
+        order of :meth:`_summarise`): ``summary = (F_x [N], F_n [N], cop_x [m], cop_z [m])``
+        (a read-only view: ``force`` and ``cop`` are its halves), ``normal_force`` [N]."""
+        foot = cls.__new__(cls)
+        foot.side = side
+        foot._spheres = foot._raw = None
+        foot._n = normal_force
+        foot._force = summary[:2]
+        foot._cop = summary[2:]
+        foot._snap = snap
+        foot._idx = idx
+        return foot
+
     def _rows(self) -> tuple:
         snap = self._snap
         return snap.rows() if type(snap) is SphereBuffer else snap  # type: ignore[return-value]

@@ -46,6 +46,7 @@ from ..log import GaitLog, LogRecorder
 from . import _ckernel
 from .contact import (
     ContactParameters,
+    FootContact,
     FootContacts,
     SphereBuffer,
     foot_contacts_from_snapshot,
@@ -124,6 +125,7 @@ class StepBlock:
             what the ``j``-th :meth:`Simulator.step` returned.
         normal_forces: (steps, 2) left and right foot normal forces [N] of each step's
             contact snapshot (``contacts(j).left.normal_force``, the same doubles).
+        normal_force_pairs: The same as a list of ``[left, right]`` Python floats [N].
         error: None, or the exception raised by step ``steps`` (a
             :class:`~slipctl.errors.SlipctlError` or ``KeyboardInterrupt``), which was not
             taken.
@@ -133,14 +135,17 @@ class StepBlock:
     """
 
     __slots__ = ("steps", "q", "v", "normal_forces", "error", "check_from", "_rows", "_feet",
-                 "_names", "_left", "_right")
+                 "_names", "_left", "_right", "_sums", "_nf",
+                 "normal_force_pairs")
 
-    def __init__(self, steps: int, q: np.ndarray, v: np.ndarray, normal_forces: np.ndarray,
+    def __init__(self, steps: int, q: np.ndarray, v: np.ndarray, sums: np.ndarray,
                  error: BaseException | None, check_from: int, rows: np.ndarray | None,
                  feet: tuple[FootContacts, ...] | None, names: tuple[str, ...],
                  left: tuple[int, ...], right: tuple[int, ...]) -> None:
         self.steps = steps
-        self.q, self.v, self.normal_forces = q, v, normal_forces
+        self.q, self.v, self._sums = q, v, sums
+        self.normal_forces = sums if sums.shape[1] == 2 else sums[:, 1::4]
+        self.normal_force_pairs = self._nf = self.normal_forces.tolist()
         self.error, self.check_from = error, check_from
         self._rows, self._feet = rows, feet
         self._names, self._left, self._right = names, left, right
@@ -153,7 +158,12 @@ class StepBlock:
         if not -self.steps <= j < self.steps:
             raise IndexError(f"step {j} of a block of {self.steps}")
         snap = SphereBuffer(self._names, self._rows[j])  # type: ignore[index]
-        return foot_contacts_from_snapshot(snap, self._left, self._right)
+        s = self._sums[j]  # type: ignore[index]
+        n_l, n_r = self._nf[j]
+        return FootContacts(
+            FootContact._from_summary("left", snap, self._left, s[:4], n_l),
+            FootContact._from_summary("right", snap, self._right, s[4:], n_r),
+        )
 
 
 class Simulator:
@@ -403,7 +413,7 @@ class Simulator:
         self._ddq = ddq
         # step_many's record table (slip_euler_rec): row buffer, next row, row length, feet
         self._rect = np.array(
-            [0, 0, 2 * nv + 8 * n + 2, len(self._left_idx), len(self._right_idx),
+            [0, 0, 2 * nv + 8 * n + 8, len(self._left_idx), len(self._right_idx),
              *self._left_idx, *self._right_idx], dtype=np.uint64)
         bufs = (self._J, self._x, self._out, self._sph, self._dtab, self._itab, ddq, self._tcb)
         self._ctx = np.array([b.ctypes.data for b in bufs] + [0, self._rect.ctypes.data],
@@ -858,15 +868,11 @@ class Simulator:
         chunk = self._chunk
         if chunk is None or self._crow + n > chunk[0].shape[0]:
             chunk = self._new_chunk(max(n, self._CHUNK_ROWS))
-        r0 = self._crow
-        rt = self._rect
-        rt[1] = r0
+        r0 = self._crow  # == _rect[1], the kernel's next row
         m, d, ctx = self.model, self.data, self._ctx_p
         kin, keval, keuler, aba = self._kin, self._keval, self._keulerrec, pin.aba
         xq, xv, out = self._xq, self._xv, self._out
-        xq[:] = q
-        xv[:] = v
-        self._xt[:] = tau
+        np.concatenate((q, v, tau), out=self._x)
         dtab = self._dtab
         dtab[7] = self._hb = self.dt
         dtab[13] = self.dt
@@ -874,12 +880,12 @@ class Simulator:
         kin(m, d, xq)
         if self._kcheck(ctx) < 0:
             self._check_state(q, v, tau)  # raises the precise error
-        aba(m, d, xq, xv, out)
-        code = keuler(ctx)
-        flags = code
         error = None
-        j = 1
+        j = 0
         try:
+            aba(m, d, xq, xv, out)
+            code = flags = keuler(ctx)
+            j = 1
             while j < n and not code & 1:
                 kin(m, d, xq)
                 keval(ctx)
@@ -888,11 +894,14 @@ class Simulator:
                 flags |= code
                 j += 1
         except KeyboardInterrupt as exc:  # Ctrl-C between two steps: the block so far
-            error = exc
-        steps = int(rt[1]) - r0
-        self._crow = r0 + steps
+            j = int(self._rect[1]) - r0  # the rows the kernel wrote
+            self._crow = r0 + j
+            if j == 0:
+                raise
+            error, flags = exc, 4
+        steps = j
+        r1 = self._crow = r0 + steps
         cq, cv, cs, cf = chunk
-        r1 = r0 + steps
         # a large or non-finite entry somewhere (the kernel's flag): say from which step
         check_from = _first_large(cq[r0:r1], cv[r0:r1]) if flags & 4 else steps
         return StepBlock(steps, cq[r0:r1], cv[r0:r1], cf[r0:r1], error, check_from,
@@ -905,7 +914,10 @@ class Simulator:
         if not np.shares_memory(s, buf):  # pragma: no cover - numpy copied the slice
             raise RuntimeError("record rows are not a view")
         chunk = (buf[:, :nv], buf[:, nv : 2 * nv], s, buf[:, 2 * nv + 8 * n :])
+        for a in chunk[2:]:  # contact snapshots are read-only (the kernel writes them)
+            a.flags.writeable = False
         self._rect[0] = buf.ctypes.data
+        self._rect[1] = 0
         self._chunk, self._crow = chunk, 0
         self._chunk_buf = buf  # keeps the address valid
         return chunk
