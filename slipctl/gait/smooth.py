@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
 
+from .._validate import require_range
 from ..control.wbc import (
     AngleTask,
     ContactPoint,
@@ -126,6 +127,44 @@ class SmoothParameters:
     max_start_rate: float = 2.0
     load_in_time: float = 0.10
     wbc: WbcParameters = field(default_factory=lambda: WbcParameters(contact_kd=30.0))
+
+    @classmethod
+    def for_speed(cls, speed: float) -> SmoothParameters:
+        """Settings scheduled on the walking speed (docs/walking.md, "Low speeds").
+
+        At and above :data:`SCHEDULE_FROM_SPEED` (1.15 m/s) the defaults are returned
+        unchanged (``SmoothParameters()``, bit-identical walks: the settings were tuned at
+        1.2–1.3 m/s). Below it only the landing foot's ``load_in_time`` changes, linearly in
+        the speed between :data:`LOW_SPEED_LOAD_IN` points and constant below the lowest
+        one: a slower gait has a longer SLIP double stance (0.23 of the step at 1.0 m/s
+        against 0.19 at 1.2) and a smaller landing speed, so the landing foot can take its
+        load more slowly (20 steps at 1.0 m/s: load-in 0.10 s -> RMS 6.9 mm, correlation
+        with Winter 0.830; 0.18 s -> 4.2 mm, 0.904). Linear rather than piecewise constant
+        so that neighbouring speeds get neighbouring settings (no jump at a threshold).
+
+        Args:
+            speed: Walking speed [m/s], in [0.8, 1.8] (the runner's range).
+
+        Returns:
+            The settings for ``speed``.
+
+        Raises:
+            ParameterError: ``speed`` outside [0.8, 1.8] m/s or not a finite number.
+        """
+        speed = require_range("speed", speed, 0.8, 1.8, "m/s")
+        if speed >= SCHEDULE_FROM_SPEED:
+            return cls()
+        pts_v = [v for v, _ in LOW_SPEED_LOAD_IN]
+        pts_t = [t for _, t in LOW_SPEED_LOAD_IN]
+        return replace(cls(), load_in_time=float(np.interp(speed, pts_v, pts_t)))
+
+
+#: Speed from which :meth:`SmoothParameters.for_speed` returns the defaults [m/s].
+SCHEDULE_FROM_SPEED = 1.15
+#: ``(speed [m/s], load_in_time [s])`` points of the low-speed schedule (increasing speed;
+#: the last one is the default at :data:`SCHEDULE_FROM_SPEED`), measured on 20-step walks
+#: (docs/walking.md, "Low speeds").
+LOW_SPEED_LOAD_IN: tuple[tuple[float, float], ...] = ((1.0, 0.18), (1.15, 0.10))
 
 
 @dataclass

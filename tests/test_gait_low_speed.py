@@ -1,0 +1,138 @@
+"""The smooth controller's speed schedule (``SmoothParameters.for_speed``) and the walks it
+makes possible below 1.15 m/s (docs/walking.md, "Low speeds").
+
+The schedule must return the defaults unchanged at and above 1.15 m/s (the 1.2 / 1.3 m/s walks
+are chaotic and their figures sit near the acceptance thresholds, so they must stay
+bit-identical). The slow tests walk 20 steps at 1.0 and 1.1 m/s; the figures asserted are the
+ones measured (docs/walking.md), not the values the code computes for itself."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from slipctl.errors import ParameterError
+from slipctl.gait.smooth import SCHEDULE_FROM_SPEED, SmoothParameters
+
+
+@pytest.mark.parametrize("speed", [1.15, 1.2, 1.25, 1.3, 1.5, 1.8])
+def test_defaults_unchanged_from_threshold_on(speed):
+    got = SmoothParameters.for_speed(speed)
+    ref = SmoothParameters()
+    assert got == ref
+    # field by field, with the nested QP settings, bit for bit
+    for f in dataclasses.fields(SmoothParameters):
+        assert getattr(got, f.name) == getattr(ref, f.name), f.name
+    assert got.load_in_time == 0.10
+
+
+def test_low_speed_values():
+    assert SCHEDULE_FROM_SPEED == 1.15
+    p10 = SmoothParameters.for_speed(1.0)
+    assert p10.load_in_time == pytest.approx(0.18, abs=1e-15)
+    # constant below the lowest point, linear up to the default at the threshold
+    assert SmoothParameters.for_speed(0.8).load_in_time == pytest.approx(0.18, abs=1e-15)
+    assert SmoothParameters.for_speed(1.1).load_in_time == pytest.approx(
+        0.18 + (0.10 - 0.18) * (1.1 - 1.0) / 0.15, abs=1e-12
+    )
+    just_below = SmoothParameters.for_speed(math.nextafter(1.15, 0.0)).load_in_time
+    assert just_below == pytest.approx(0.10, abs=1e-12)  # continuous at the threshold
+    speeds = [0.8 + 0.01 * i for i in range(36)]
+    times = [SmoothParameters.for_speed(v).load_in_time for v in speeds]
+    assert all(a >= b for a, b in zip(times[:-1], times[1:], strict=True))
+    # only the load-in time is scheduled
+    for f in dataclasses.fields(SmoothParameters):
+        if f.name != "load_in_time":
+            assert getattr(p10, f.name) == getattr(SmoothParameters(), f.name), f.name
+
+
+@pytest.mark.parametrize("bad", [0.5, 0.79, 1.81, float("nan"), float("inf"), "fast", None])
+def test_bad_speed_is_named(bad):
+    with pytest.raises(ParameterError) as exc:
+        SmoothParameters.for_speed(bad)
+    assert "speed" in str(exc.value)
+
+
+def _limit_cycle_1p1():
+    """The 1.1 m/s SLIP gait next to the 1.2 m/s one (swing angle 0.517 rad, step 0.79 m).
+
+    ``slip_gait_for(1.1)`` returns a 0.97 m step (swing angle 0.641 rad, trough 0.60 BW)
+    that the human leg cannot reach (the walk falls after 3 steps); searching within
+    0.05 rad of the 1.2 m/s gait's angle finds the gait whose trough is at Winter's
+    0.72 BW (docs/walking.md, "Low speeds")."""
+    from planners.limit_cycle import find_limit_cycle
+    from slipctl.gait.runner import slip_gait_for
+
+    base = slip_gait_for(1.2).params
+    return find_limit_cycle(
+        dataclasses.replace(base, swing_angle=0.536),
+        speed=1.1,
+        free="swing_angle",
+        angle_window=0.05,
+    )
+
+
+@pytest.mark.slow
+def test_schedule_keeps_the_1p2_walk_bit_identical():
+    from slipctl.gait.metrics import walk_metrics
+    from slipctl.gait.runner import walk
+
+    a = walk_metrics(walk(speed=1.2, steps=6, params=SmoothParameters.for_speed(1.2)))
+    b = walk_metrics(walk(speed=1.2, steps=6))
+    for key in set(a) | set(b):
+        if key in ("wall_time_s", "real_time_factor"):
+            continue
+        assert repr(a[key]) == repr(b[key]), key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [None, 1])
+def test_twenty_steps_at_1p0(seed):
+    """1.0 m/s with the schedule: every issue-7 acceptance figure (measured: RMS 4.2 mm,
+    max 15.8 mm, landing 0.97 BW, correlation 0.901-0.904 on the nominal walk and three
+    1e-9 rad noise seeds)."""
+    from slipctl.gait.metrics import walk_metrics
+    from slipctl.gait.runner import walk
+    from slipctl.gait.scenario import Scenario
+
+    scen = None
+    if seed is not None:
+        scen = Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
+    m = walk_metrics(
+        walk(speed=1.0, steps=20, params=SmoothParameters.for_speed(1.0), scenario=scen)
+    )
+    assert m["steps_completed"] == 20 and m["fell"] is False
+    assert m["torso_tracking_rms_m"] < 0.005
+    assert m["torso_tracking_max_m"] < 0.020
+    assert m["torso_pitch_max_deg"] < 3.0
+    assert m["torque_limit_exceeded"] is False
+    assert m["grf_double_humped"] is True
+    assert m["impact_peak_bw"] <= 1.5
+    assert m["grf_vertical_corr_winter"] >= 0.9
+
+
+@pytest.mark.slow
+def test_twenty_steps_at_1p1():
+    """1.1 m/s with the schedule and the SLIP gait next to the 1.2 m/s one: 20 steps, no
+    fall; the tracking misses the 5 mm / 20 mm acceptance (measured, docs/walking.md)."""
+    from slipctl.gait.metrics import walk_metrics
+    from slipctl.gait.runner import walk
+
+    m = walk_metrics(
+        walk(
+            speed=1.1,
+            steps=20,
+            params=SmoothParameters.for_speed(1.1),
+            limit_cycle=_limit_cycle_1p1(),
+        )
+    )
+    assert m["steps_completed"] == 20 and m["fell"] is False
+    assert m["torso_tracking_rms_m"] < 0.008
+    assert m["torso_tracking_max_m"] < 0.025
+    assert m["torso_pitch_max_deg"] < 3.0
+    assert m["torque_limit_exceeded"] is False
+    assert m["grf_double_humped"] is True
+    assert m["impact_peak_bw"] <= 1.5
+    assert m["grf_vertical_corr_winter"] >= 0.9
