@@ -917,6 +917,17 @@ class Simulator:
         return StepBlock(steps, cq[r0:r1], cv[r0:r1], cf[r0:r1], error, check_from,
                          cs[r0:r1], None, self._names, self._left_idx, self._right_idx)
 
+    @property
+    def step_many_path(self) -> str:
+        """Which path :meth:`step_many` takes: ``"kernel block"`` (compiled kernel, its
+        ``slip_block`` loop), ``"kernel, Python loop"`` or ``"loop over step()"`` (no compiler,
+        push, terrain, rk4 / adaptive)."""
+        if self._kern is None or self.integrator != "semi_implicit" or (
+            self.external_wrench is not None
+        ):
+            return "loop over step()"
+        return "kernel block" if _BLOCK_LOOP == "c" else "kernel, Python loop"
+
     def _block(self, kin: Callable, aba: Callable, n: int) -> int:
         """Run ``n`` steps in the kernel's ``slip_block`` (it calls ``kin`` and ``aba`` through
         the Python C API); -2 if that is not available."""
