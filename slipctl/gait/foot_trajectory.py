@@ -171,19 +171,27 @@ class JointSwingTrajectory:
         if self.q_mid is not None:
             t1 = self.s_mid * T
             vm = np.zeros(3) if self.v_mid is None else self.v_mid
+            # coefficients as Python floats: the same IEEE products and sums as on the arrays
+            # (evaluated every control tick), without NumPy scalar overhead
             c1 = [
-                quintic_coefficients(self.q0[i], self.v0[i], 0.0, self.q_mid[i], vm[i], 0.0, t1)
+                quintic_coefficients(
+                    self.q0[i], self.v0[i], 0.0, self.q_mid[i], vm[i], 0.0, t1
+                ).tolist()
                 for i in range(3)
             ]
             c2 = [
-                quintic_coefficients(self.q_mid[i], vm[i], 0.0, self.q1[i], self.v1[i], 0.0, T - t1)
+                quintic_coefficients(
+                    self.q_mid[i], vm[i], 0.0, self.q1[i], self.v1[i], 0.0, T - t1
+                ).tolist()
                 for i in range(3)
             ]
             object.__setattr__(self, "_c", c1)
             object.__setattr__(self, "_c2", c2)
         else:
             coeffs = [
-                quintic_coefficients(self.q0[i], self.v0[i], 0.0, self.q1[i], self.v1[i], 0.0, T)
+                quintic_coefficients(
+                    self.q0[i], self.v0[i], 0.0, self.q1[i], self.v1[i], 0.0, T
+                ).tolist()
                 for i in range(3)
             ]
             object.__setattr__(self, "_c", coeffs)
