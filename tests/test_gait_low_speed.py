@@ -30,22 +30,25 @@ def test_defaults_unchanged_from_threshold_on(speed):
 
 def test_low_speed_values():
     assert SCHEDULE_FROM_SPEED == 1.15
-    p10 = SmoothParameters.for_speed(1.0)
-    assert p10.load_in_time == pytest.approx(0.18, abs=1e-15)
-    # constant below the lowest point, linear up to the default at the threshold
-    assert SmoothParameters.for_speed(0.8).load_in_time == pytest.approx(0.18, abs=1e-15)
-    assert SmoothParameters.for_speed(1.1).load_in_time == pytest.approx(
-        0.18 + (0.10 - 0.18) * (1.1 - 1.0) / 0.15, abs=1e-12
-    )
-    just_below = SmoothParameters.for_speed(math.nextafter(1.15, 0.0)).load_in_time
-    assert just_below == pytest.approx(0.10, abs=1e-12)  # continuous at the threshold
-    speeds = [0.8 + 0.01 * i for i in range(36)]
-    times = [SmoothParameters.for_speed(v).load_in_time for v in speeds]
-    assert all(a >= b for a, b in zip(times[:-1], times[1:], strict=True))
-    # only the load-in time is scheduled
-    for f in dataclasses.fields(SmoothParameters):
-        if f.name != "load_in_time":
-            assert getattr(p10, f.name) == getattr(SmoothParameters(), f.name), f.name
+    ref = SmoothParameters()
+    slow = {"load_in_time": 0.18}
+    mid = {"landing_pitch": -0.20, "torso_kp": (50.0, 100.0, 400.0), "torso_kd": (25.0, 40.0, 40.0)}
+    for speed, changed in [
+        (0.8, slow),
+        (1.0, slow),
+        (math.nextafter(1.05, 0.0), slow),
+        (1.05, mid),
+        (1.1, mid),
+        (math.nextafter(1.15, 0.0), mid),
+    ]:
+        got = SmoothParameters.for_speed(speed)
+        assert got != ref
+        for f in dataclasses.fields(SmoothParameters):
+            want = changed.get(f.name, getattr(ref, f.name))
+            assert getattr(got, f.name) == want, (speed, f.name)
+    # the defaults these bands depart from (so the bands' values are real changes)
+    assert (ref.load_in_time, ref.landing_pitch) == (0.10, -0.15)
+    assert ref.torso_kp[0] == 100.0 and ref.torso_kd[0] == 20.0
 
 
 @pytest.mark.parametrize("bad", [0.5, 0.79, 1.81, float("nan"), float("inf"), "fast", None])
@@ -53,6 +56,16 @@ def test_bad_speed_is_named(bad):
     with pytest.raises(ParameterError) as exc:
         SmoothParameters.for_speed(bad)
     assert "speed" in str(exc.value)
+
+
+def _tiny_noise(seed):
+    """None, or 1e-9 rad (rad/s) of sensor noise: a neighbouring trajectory (the walk is
+    chaotic, tests/test_gait_walk20.py)."""
+    if seed is None:
+        return None
+    from slipctl.gait.scenario import Scenario
+
+    return Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
 
 
 def _limit_cycle_1p1():
@@ -95,13 +108,11 @@ def test_twenty_steps_at_1p0(seed):
     1e-9 rad noise seeds)."""
     from slipctl.gait.metrics import walk_metrics
     from slipctl.gait.runner import walk
-    from slipctl.gait.scenario import Scenario
 
-    scen = None
-    if seed is not None:
-        scen = Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
     m = walk_metrics(
-        walk(speed=1.0, steps=20, params=SmoothParameters.for_speed(1.0), scenario=scen)
+        walk(
+            speed=1.0, steps=20, params=SmoothParameters.for_speed(1.0), scenario=_tiny_noise(seed)
+        )
     )
     assert m["steps_completed"] == 20 and m["fell"] is False
     assert m["torso_tracking_rms_m"] < 0.005
@@ -114,9 +125,11 @@ def test_twenty_steps_at_1p0(seed):
 
 
 @pytest.mark.slow
-def test_twenty_steps_at_1p1():
-    """1.1 m/s with the schedule and the SLIP gait next to the 1.2 m/s one: 20 steps, no
-    fall; the tracking misses the 5 mm / 20 mm acceptance (measured, docs/walking.md)."""
+@pytest.mark.parametrize("seed", [None, 1])
+def test_twenty_steps_at_1p1(seed):
+    """1.1 m/s with the schedule and the SLIP gait next to the 1.2 m/s one: every issue-7
+    acceptance figure (measured: RMS 4.5 mm, max 12.6 mm, landing 0.97 BW, correlation
+    0.921; 1e-9 rad noise seeds 1/2: RMS 4.5/4.6 mm, correlation 0.930/0.927)."""
     from slipctl.gait.metrics import walk_metrics
     from slipctl.gait.runner import walk
 
@@ -126,11 +139,12 @@ def test_twenty_steps_at_1p1():
             steps=20,
             params=SmoothParameters.for_speed(1.1),
             limit_cycle=_limit_cycle_1p1(),
+            scenario=_tiny_noise(seed),
         )
     )
     assert m["steps_completed"] == 20 and m["fell"] is False
-    assert m["torso_tracking_rms_m"] < 0.008
-    assert m["torso_tracking_max_m"] < 0.025
+    assert m["torso_tracking_rms_m"] < 0.005
+    assert m["torso_tracking_max_m"] < 0.020
     assert m["torso_pitch_max_deg"] < 3.0
     assert m["torque_limit_exceeded"] is False
     assert m["grf_double_humped"] is True

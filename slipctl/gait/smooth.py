@@ -133,14 +133,23 @@ class SmoothParameters:
         """Settings scheduled on the walking speed (docs/walking.md, "Low speeds").
 
         At and above :data:`SCHEDULE_FROM_SPEED` (1.15 m/s) the defaults are returned
-        unchanged (``SmoothParameters()``, bit-identical walks: the settings were tuned at
-        1.2–1.3 m/s). Below it only the landing foot's ``load_in_time`` changes, linearly in
-        the speed between :data:`LOW_SPEED_LOAD_IN` points and constant below the lowest
-        one: a slower gait has a longer SLIP double stance (0.23 of the step at 1.0 m/s
-        against 0.19 at 1.2) and a smaller landing speed, so the landing foot can take its
-        load more slowly (20 steps at 1.0 m/s: load-in 0.10 s -> RMS 6.9 mm, correlation
-        with Winter 0.830; 0.18 s -> 4.2 mm, 0.904). Linear rather than piecewise constant
-        so that neighbouring speeds get neighbouring settings (no jump at a threshold).
+        unchanged (``SmoothParameters()``: the 1.2 / 1.3 m/s walks stay bit-identical).
+        Below it the schedule is piecewise constant in bands (:data:`LOW_SPEED_BANDS`), each
+        band carrying the settings measured on 20-step walks at its centre speed:
+
+        * ``[0.8, 1.05)`` m/s (measured at 1.0): ``load_in_time`` 0.18 s. The slower gait's
+          SLIP double stance is longer (0.23 of the step against 0.19 at 1.2 m/s), so the
+          landing foot takes its load more slowly (RMS 6.9 -> 4.2 mm, correlation with
+          Winter 0.830 -> 0.904).
+        * ``[1.05, 1.15)`` m/s (measured at 1.1): ``landing_pitch`` −0.20 rad and the torso
+          x gains 50 / 25 (stiffness [1/s²] / damping [1/s]) instead of 100 / 20 (RMS 6.6
+          -> 4.5 mm, max 18.8 -> 12.6 mm, correlation 0.891 -> 0.921).
+
+        Piecewise constant rather than interpolated: the two low-speed settings do not
+        mix (at 1.0 m/s, 1.1's torso gains with 1.0's load-in time: 20.6 mm RMS, and with
+        1.1's landing pitch too: a fall after 9 steps; at 1.1 m/s, 1.0's load-in time: a
+        fall after 6 steps), so points between them are not known to walk, and at
+        1.05 m/s the SLIP planner's gait (0.90 m steps) cannot be walked to check them.
 
         Args:
             speed: Walking speed [m/s], in [0.8, 1.8] (the runner's range).
@@ -152,19 +161,28 @@ class SmoothParameters:
             ParameterError: ``speed`` outside [0.8, 1.8] m/s or not a finite number.
         """
         speed = require_range("speed", speed, 0.8, 1.8, "m/s")
-        if speed >= SCHEDULE_FROM_SPEED:
-            return cls()
-        pts_v = [v for v, _ in LOW_SPEED_LOAD_IN]
-        pts_t = [t for _, t in LOW_SPEED_LOAD_IN]
-        return replace(cls(), load_in_time=float(np.interp(speed, pts_v, pts_t)))
+        for upper, changes in LOW_SPEED_BANDS:
+            if speed < upper:
+                return replace(cls(), **changes)
+        return cls()
 
 
 #: Speed from which :meth:`SmoothParameters.for_speed` returns the defaults [m/s].
 SCHEDULE_FROM_SPEED = 1.15
-#: ``(speed [m/s], load_in_time [s])`` points of the low-speed schedule (increasing speed;
-#: the last one is the default at :data:`SCHEDULE_FROM_SPEED`), measured on 20-step walks
-#: (docs/walking.md, "Low speeds").
-LOW_SPEED_LOAD_IN: tuple[tuple[float, float], ...] = ((1.0, 0.18), (1.15, 0.10))
+#: ``(upper speed bound [m/s], changed settings)`` of the low-speed bands, by increasing
+#: bound (the last bound is :data:`SCHEDULE_FROM_SPEED`); each band's settings were measured
+#: on 20-step walks at 1.0 and 1.1 m/s (docs/walking.md, "Low speeds").
+LOW_SPEED_BANDS: tuple[tuple[float, dict], ...] = (
+    (1.05, {"load_in_time": 0.18}),
+    (
+        SCHEDULE_FROM_SPEED,
+        {
+            "landing_pitch": -0.20,
+            "torso_kp": (50.0, 100.0, 400.0),
+            "torso_kd": (25.0, 40.0, 40.0),
+        },
+    ),
+)
 
 
 @dataclass
