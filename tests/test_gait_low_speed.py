@@ -68,23 +68,16 @@ def _tiny_noise(seed):
     return Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
 
 
-def _limit_cycle_1p1():
-    """The 1.1 m/s SLIP gait next to the 1.2 m/s one (swing angle 0.517 rad, step 0.79 m).
-
-    ``slip_gait_for(1.1)`` returns a 0.97 m step (swing angle 0.641 rad, trough 0.60 BW)
-    that the human leg cannot reach (the walk falls after 3 steps); searching within
-    0.05 rad of the 1.2 m/s gait's angle finds the gait whose trough is at Winter's
-    0.72 BW (docs/walking.md, "Low speeds")."""
-    from planners.limit_cycle import find_limit_cycle
+def test_slip_gait_at_1p1_is_the_human_like_one():
+    """``slip_gait_for`` searches near the 1.2 m/s gait's swing angle at 1.05-1.15 m/s: the
+    default family search returned a 0.97 m step there (trough 0.60 BW) that the human leg
+    cannot reach (docs/walking.md, "Low speeds")."""
     from slipctl.gait.runner import slip_gait_for
 
-    base = slip_gait_for(1.2).params
-    return find_limit_cycle(
-        dataclasses.replace(base, swing_angle=0.536),
-        speed=1.1,
-        free="swing_angle",
-        angle_window=0.05,
-    )
+    lc = slip_gait_for(1.1)
+    assert lc.step_length < 0.85
+    assert abs(lc.trough_vertical_grf_bw - 0.72) < 0.05
+    assert abs(lc.speed - 1.1) < 1e-6
 
 
 @pytest.mark.slow
@@ -111,7 +104,7 @@ def test_twenty_steps_at_1p0(seed):
 
     m = walk_metrics(
         walk(
-            speed=1.0, steps=20, params=SmoothParameters.for_speed(1.0), scenario=_tiny_noise(seed)
+            speed=1.0, steps=20, scenario=_tiny_noise(seed)
         )
     )
     assert m["steps_completed"] == 20 and m["fell"] is False
@@ -137,8 +130,6 @@ def test_twenty_steps_at_1p1(seed):
         walk(
             speed=1.1,
             steps=20,
-            params=SmoothParameters.for_speed(1.1),
-            limit_cycle=_limit_cycle_1p1(),
             scenario=_tiny_noise(seed),
         )
     )

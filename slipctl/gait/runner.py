@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -46,6 +46,11 @@ SIM_DT = {"smooth": WALK_SIM_DT, "paper": 1e-4}
 #: the paper's feedback-linearizing stance controller, with the paper's stiff gains, needs
 #: every simulator step (at 1 kHz it chatters between the torque limits).
 CONTROL_DT = {"smooth": 1e-3, "paper": 1e-4}
+
+#: Speeds [m/s] whose SLIP limit cycle is searched near :data:`LOW_BAND_SWING_ANGLE` [rad]
+#: (:func:`slip_gait_for`).
+LOW_BAND_SPEEDS = (1.05, 1.15)
+LOW_BAND_SWING_ANGLE = 0.536
 
 #: The torso is declared diverged when it is farther than this from the SLIP [m].
 DIVERGENCE_DISTANCE = 0.15
@@ -127,6 +132,13 @@ def slip_gait_for(speed: float = 1.2, height: float = 1.80, mass: float = 80.0):
         swing_angle=base.swing_angle,
         cop_velocity=base.cop_velocity,
     )
+    if LOW_BAND_SPEEDS[0] <= speed < LOW_BAND_SPEEDS[1]:
+        # The family search (7 swing angles within 0.15 rad of the preset's) picks, at these
+        # speeds, a gait with 0.89-0.97 m steps (GRF trough 0.60 BW), beyond the human leg's
+        # reach; a narrower search from the 1.2 m/s gait's angle finds the human-like one
+        # (1.1 m/s: 0.79 m steps, trough 0.72 BW; docs/walking.md "Low speeds").
+        params = replace(params, swing_angle=LOW_BAND_SWING_ANGLE)
+        return find_limit_cycle(params, speed=speed, free=targets["free"], angle_window=0.05)
     return find_limit_cycle(params, speed=speed, free=targets["free"])
 
 
@@ -275,8 +287,10 @@ def walk(
     elapsed *= 0.6
     schedule = GaitSchedule(stance_side, 0.0, swing_time, schedule_params, swing_elapsed=elapsed)
     if controller == "smooth":
-        from .smooth import SmoothWalkController
+        from .smooth import SmoothParameters, SmoothWalkController
 
+        if params is None:  # the speed schedule: the defaults from 1.15 m/s on
+            params = SmoothParameters.for_speed(speed)
         ctrl = SmoothWalkController(human, slip, side_of_leg, schedule, params, posture=q)
     else:
         from .paper import PaperWalkController
