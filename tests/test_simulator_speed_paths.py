@@ -7,7 +7,6 @@ without floating-point contraction); the tolerance asserted is 1e-12 relative.
 from __future__ import annotations
 
 import math
-import shutil
 
 import numpy as np
 import pytest
@@ -141,8 +140,9 @@ def test_no_compiler_falls_back_to_python(monkeypatch, tmp_path, human):
     monkeypatch.setattr(_ckernel, "_tried", False)
     monkeypatch.setattr(_ckernel, "_cached", None)
     monkeypatch.setenv("SLIPCTL_CACHE_DIR", str(tmp_path))
-    monkeypatch.delenv("CC", raising=False)
-    monkeypatch.setattr(shutil, "which", lambda name: None)
+    from slipctl import _ccompile
+
+    monkeypatch.setattr(_ccompile, "compiler", lambda: None)
     assert _ckernel.load() is None
     sim = Simulator(human)
     assert sim._kern is None

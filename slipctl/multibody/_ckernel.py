@@ -7,7 +7,7 @@ doubles (``tests/test_simulator_speed_paths.py`` checks them against each other)
 because the plain-float Python evaluation of four contacts costs ≈ 20 µs against ≈ 6 µs for the
 ``pin.aba`` it feeds (docs/multibody.md, "Speed"). Rigid-body dynamics stays ``pin.aba``.
 
-The library is compiled lazily with the system ``cc`` into
+The library is compiled lazily by :mod:`slipctl._ccompile` (system ``cc``) into
 ``$SLIPCTL_CACHE_DIR/ckernel/<source hash>/`` (default ``~/.cache/slipctl``) on the first
 :func:`load`; without a compiler, or with ``SLIPCTL_NO_CKERNEL=1`` in the environment, :func:`load`
 returns None and the simulator uses its pure-Python path.
@@ -41,14 +41,8 @@ Table layouts (built by the simulator, read here):
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import sys
-import tempfile
-from pathlib import Path
+
+from .. import _ccompile
 
 #: Largest joint count the kernel's stack workspace holds.
 MAX_JOINTS = 64
@@ -360,48 +354,15 @@ int slip_block(const uint64_t *ctx, int n)
 }
 """
 
-_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-std=c99")
+_NAME, _FILE = "ckernel", "slip_kernel.so"
 
 _cached: tuple | None = None
 _tried = False
 
 
 def source_hash() -> str:
-    """SHA-256 (first 16 hex digits) of the C source, the compiler flags and the platform."""
-    key = " ".join((_SOURCE, *_FLAGS, sys.platform, platform.machine()))
-    return hashlib.sha256(key.encode()).hexdigest()[:16]
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("SLIPCTL_CACHE_DIR")
-    if not root:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache")
-        if base.startswith("~"):  # no home directory
-            base = tempfile.gettempdir()
-        root = os.path.join(base, "slipctl")
-    return Path(root) / "ckernel" / source_hash()
-
-
-def _compile(lib: Path) -> bool:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        return False
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-        src = Path(tmp) / "slip_kernel.c"
-        src.write_text(_SOURCE)
-        so = Path(tmp) / "slip_kernel.so"
-        try:
-            subprocess.run(
-                [cc, *_FLAGS, "-o", str(so), str(src), "-lm"],
-                check=True,
-                capture_output=True,
-                timeout=120,
-            )
-        except (OSError, subprocess.SubprocessError):
-            return False
-        os.replace(so, lib)  # atomic: a concurrent loader sees the old file or the whole new one
-    return True
+    """Hash of the C source, the flags and the platform (the cache folder's name)."""
+    return _ccompile.source_hash(_SOURCE)
 
 
 def load() -> tuple | None:
@@ -414,17 +375,13 @@ def load() -> tuple | None:
     Compiled once per source hash; later calls return the loaded library.
     """
     global _cached, _tried
-    if os.environ.get("SLIPCTL_NO_CKERNEL", "") not in ("", "0"):
+    if _ccompile.disabled():
         return None
     if _tried:
         return _cached
     _tried = True
-    try:
-        lib = _cache_dir() / "slip_kernel.so"
-        if not lib.exists() and not _compile(lib):
-            return None
-        dll = ctypes.PyDLL(str(lib))  # short calls: keep the GIL (0.15 µs less per call)
-    except OSError:
+    dll = _ccompile.load_library(_SOURCE, _NAME, _FILE)
+    if dll is None:
         return None
     fns = []
     for name in ("slip_eval", "slip_euler", "slip_finish", "slip_checked_eval",
