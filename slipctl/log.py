@@ -17,8 +17,6 @@ import numpy as np
 
 from .errors import ParameterError
 
-_F64 = np.dtype(np.float64)
-
 
 @dataclass(frozen=True)
 class Channel:
@@ -140,14 +138,17 @@ class LogRecorder:
     """Accumulates samples during a simulation, then freezes them into a :class:`GaitLog`.
 
     Declare each channel once (:meth:`declare`), then call :meth:`record` once per sample
-    with a value for every declared channel. Appending to Python lists is cheap enough for
-    the hot loop; arrays are stacked once in :meth:`finish`.
+    with a value for every declared channel. Samples are written into preallocated float64
+    buffers (the capacity doubles when full), so a sample costs one array write per channel.
     """
+
+    _CAPACITY0 = 256
 
     def __init__(self) -> None:
         self._channels: dict[str, Channel] = {}
-        self._rows: dict[str, list[Any]] = {}
-        self._time: list[float] = []
+        self._buf: dict[str, np.ndarray] = {}
+        self._time = np.empty(0)
+        self._n = 0
         self.events: list[dict[str, Any]] = []
 
     def declare(
@@ -158,52 +159,80 @@ class LogRecorder:
         description: str = "",
     ) -> None:
         """Declare a channel (before the first :meth:`record`)."""
-        if self._time:
+        if self._n or self._buf:
             raise ParameterError("declare", name, "channels declared before the first sample")
         self._channels[name] = Channel(
             name, unit, tuple(labels) if labels is not None else None, description
         )
-        self._rows[name] = []
+
+    def _allocate(self, values: dict[str, Any]) -> None:
+        """Buffers shaped like the first sample's values."""
+        cap = self._CAPACITY0
+        for k, v in values.items():
+            shape = np.shape(v)
+            labels = self._channels[k].labels
+            if labels is not None and shape != (len(labels),):
+                raise ParameterError(k, v, f"{len(labels)} values ({', '.join(labels)})")
+            if labels is None and shape != ():
+                raise ParameterError(k, v, "a scalar")
+            self._buf[k] = np.empty((cap, *shape))
+        self._time = np.empty(cap)
+
+    def _grow(self) -> None:
+        cap = 2 * self._time.shape[0]
+        for k, b in self._buf.items():
+            nb = np.empty((cap, *b.shape[1:]))
+            nb[: b.shape[0]] = b
+            self._buf[k] = nb
+        nt = np.empty(cap)
+        nt[: self._n] = self._time[: self._n]
+        self._time = nt
 
     def record(self, t: float, **values: Any) -> None:
-        """Append one sample at time ``t`` [s]; ``values`` must cover every declared channel."""
-        if values.keys() != self._rows.keys():
-            missing = sorted(set(self._rows) - set(values))
-            extra = sorted(set(values) - set(self._rows))
+        """Append one sample at time ``t`` [s]; ``values`` must cover every declared channel
+        (scalars for unlabelled channels, one value per label otherwise)."""
+        if values.keys() != self._channels.keys():
+            missing = sorted(set(self._channels) - set(values))
+            extra = sorted(set(values) - set(self._channels))
             raise ParameterError(
                 "record", f"missing={missing} extra={extra}", "exactly the declared channels"
             )
-        self._time.append(float(t))
-        rows = self._rows
+        if not self._buf:
+            self._allocate(values)
+        i = self._n
+        if i == self._time.shape[0]:
+            self._grow()
+        buf = self._buf
         for k, v in values.items():
-            tv = type(v)
-            if tv is float or tv is int:  # scalars stay Python numbers until finish()
-                rows[k].append(float(v))
-            elif tv is np.ndarray and v.dtype == _F64:
-                rows[k].append(v.copy())
-            else:
-                rows[k].append(np.array(v, dtype=float, copy=True))
+            row = buf[k]
+            if row.ndim > 1 and type(v) in (float, int):  # would broadcast into the row
+                raise ParameterError(k, v, f"{row.shape[1]} values, not a scalar")
+            try:
+                row[i] = v
+            except (ValueError, TypeError) as exc:
+                raise ParameterError(k, v, f"values of shape {row.shape[1:]}") from exc
+        self._time[i] = t
+        self._n = i + 1  # last: a sample cut short (Ctrl-C inside record()) is not counted
 
     def event(self, t: float, kind: str, **info: Any) -> None:
         """Record a discrete event (touchdown, lift-off, fall, ...) at time ``t`` [s]."""
         self.events.append({"t": float(t), "kind": kind, **info})
 
     def __len__(self) -> int:
-        return len(self._time)
+        return self._n
 
     def finish(self, meta: dict[str, Any] | None = None) -> GaitLog:
-        """Stack the samples into a :class:`GaitLog` (the recorder can keep recording)."""
-        # a sample cut short (Ctrl-C inside record()) is dropped: every channel keeps n rows
-        n = min([len(self._time), *(len(r) for r in self._rows.values())])
+        """Copy the samples into a :class:`GaitLog` (the recorder can keep recording)."""
+        n = self._n
         data = {}
-        for k, rows in self._rows.items():
+        for k, ch in self._channels.items():
             if n:
-                data[k] = np.stack(rows[:n]).astype(float, copy=False)
+                data[k] = self._buf[k][:n].copy()
             else:
-                lab = self._channels[k].labels
+                lab = ch.labels
                 data[k] = np.zeros((0, len(lab))) if lab else np.zeros(0)
         return GaitLog(
-            time=np.asarray(self._time[:n], dtype=float),
+            time=self._time[:n].copy(),
             data=data,
             channels=dict(self._channels),
             events=[dict(e) for e in self.events],

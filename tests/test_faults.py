@@ -249,15 +249,22 @@ def test_interrupted_simulator_run_keeps_its_log(human):
 
 
 def test_recorder_drops_a_sample_cut_short():
-    """A Ctrl-C inside LogRecorder.record leaves channels of unequal length; finish() keeps
-    the complete samples only."""
+    """A Ctrl-C inside LogRecorder.record (after one channel was written) does not count the
+    sample: finish() keeps the complete samples only, and recording can go on."""
     from slipctl.log import LogRecorder
+
+    class CtrlC:
+        def __float__(self):
+            raise KeyboardInterrupt
 
     rec = LogRecorder()
     rec.declare("a", "m")
     rec.declare("b", "m")
     rec.record(0.0, a=1.0, b=2.0)
-    rec._time.append(0.1)  # the state record() leaves when interrupted after one channel
-    rec._rows["a"].append(np.array(3.0))
+    with pytest.raises(KeyboardInterrupt):
+        rec.record(0.1, a=3.0, b=CtrlC())  # "a" is written, then the interrupt
     log = rec.finish()
     assert len(log) == 1 and log["a"].tolist() == [1.0] and log["b"].tolist() == [2.0]
+    rec.record(0.2, a=5.0, b=6.0)
+    log = rec.finish()
+    assert log.time.tolist() == [0.0, 0.2] and log["a"].tolist() == [1.0, 5.0]

@@ -135,3 +135,27 @@ def test_cli_bad_command_line_is_one_line_exit_2():
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "error" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_log_recorder_grows_and_rejects_misshapen_samples():
+    """Buffers double past their first capacity with every sample kept; a value of the
+    wrong shape for its channel is a ParameterError naming the channel (never broadcast)."""
+    from slipctl.errors import ParameterError
+    from slipctl.log import LogRecorder
+
+    rec = LogRecorder()
+    rec.declare("p", "m", ("x", "z"))
+    rec.declare("f", "N")
+    n = 3 * LogRecorder._CAPACITY0 + 5
+    for i in range(n):
+        rec.record(i * 1e-3, p=np.array([i, -i], dtype=float), f=float(i))
+    log = rec.finish()
+    assert len(log) == n and log["p"].shape == (n, 2)
+    np.testing.assert_array_equal(log["p"][:, 0], np.arange(n))
+    np.testing.assert_array_equal(log["f"], np.arange(n))
+    np.testing.assert_array_equal(log.time, np.arange(n) * 1e-3)
+    for bad in (dict(p=1.0, f=0.0), dict(p=(1.0, 2.0, 3.0), f=0.0), dict(p=(1.0, 2.0), f=(1.0,))):
+        with pytest.raises(ParameterError) as exc:
+            rec.record(1.0, **bad)
+        assert exc.value.name in ("p", "f")
+    assert len(rec.finish()) == n  # the rejected samples are not counted
