@@ -20,8 +20,9 @@ def benchmarks(quick: bool) -> list[Entry]:
     from slipctl.multibody import Simulator, load_human
 
     lc = slip_gait_for(1.2)
-    horizon = 0.6 if quick else 2.0
-    res = walk(steps=4, limit_cycle=lc, max_time=horizon)
+    # the measure: 10 s of walking (16 steps at 1.2 m/s; the first 0.6 s with --quick)
+    horizon = 0.6 if quick else 10.0
+    res = walk(steps=20, limit_cycle=lc, max_time=horizon)
     sim_t = res.sim_time
     tm = res.timing
     loop = tm["loop"]

@@ -235,6 +235,7 @@ class SmoothWalkController:
         )
         self.feet = {s: _Foot(s) for s in SIDES}
         self._radius = {c.name: c.radius for c in human.contact_spheres}
+        self._pad_of = {c.name: c.name.split("_", 1)[1] for c in human.contact_spheres}
         self._legs = {s: human.leg_v(s) for s in SIDES}
         self._touchdowns = {
             s: [
@@ -445,9 +446,8 @@ class SmoothWalkController:
 
     def _pad_forces(self, contact) -> dict[str, float]:
         """Measured normal force per pad of one foot by pad name (``heel``, ``metatarsal``) [N]."""
-        return {
-            name.split("_", 1)[1]: fn for name, fn in contact.sphere_normal_forces().items()
-        }
+        pad = self._pad_of
+        return {pad[name]: fn for name, fn in contact.sphere_normal_forces().items()}
 
     # ------------------------------------------------------------------ control
     def precompute_reference(self, times) -> None:
