@@ -218,13 +218,20 @@ def test_real_battery_quick_runs_and_reports(tmp_path):
 
 @pytest.mark.slow
 def test_full_battery(tmp_path):
-    """The whole battery (tens of walks; minutes). Reports, does not demand survival: the
-    figures go to docs/reliability.md."""
+    """The whole battery (tens of walks; minutes): issue 9's goals — pushes of at least
+    10 N·s both ways, every model-mismatch case, 1 cm terrain steps up and down (the figures
+    go to README / docs/reliability.md)."""
     rep = rb.run_battery(workers=2)
     d = rep.as_dict()
     (tmp_path / "robustness.json").write_text(json.dumps(d, default=str))
     assert len(d["cases"]) == 14
     assert all(isinstance(e["survived"], bool) for e in d["cases"])
+    assert d["goals"] == {
+        "push_10ns_both_ways": True,
+        "all_mismatch_cases": True,
+        "terrain_1cm_up_and_down": True,
+    }
+    assert d["largest_push_forward_ns"] >= 10.0 and d["largest_push_backward_ns"] >= 10.0
 
 
 def test_walk_sees_the_scenario():
