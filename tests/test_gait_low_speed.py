@@ -12,6 +12,7 @@ import dataclasses
 import math
 
 import pytest
+from walk_acceptance import check_acceptance
 
 from slipctl.errors import ParameterError
 from slipctl.gait.smooth import SCHEDULE_FROM_SPEED, SmoothParameters
@@ -107,14 +108,7 @@ def test_twenty_steps_at_1p0(seed):
             speed=1.0, steps=20, scenario=_tiny_noise(seed)
         )
     )
-    assert m["steps_completed"] == 20 and m["fell"] is False
-    assert m["torso_tracking_rms_m"] < 0.005
-    assert m["torso_tracking_max_m"] < 0.020
-    assert m["torso_pitch_max_deg"] < 3.0
-    assert m["torque_limit_exceeded"] is False
-    assert m["grf_double_humped"] is True
-    assert m["impact_peak_bw"] <= 1.5
-    assert m["grf_vertical_corr_winter"] >= 0.9
+    check_acceptance(m)
 
 
 @pytest.mark.slow
@@ -133,11 +127,4 @@ def test_twenty_steps_at_1p1(seed):
             scenario=_tiny_noise(seed),
         )
     )
-    assert m["steps_completed"] == 20 and m["fell"] is False
-    assert m["torso_tracking_rms_m"] < 0.005
-    assert m["torso_tracking_max_m"] < 0.020
-    assert m["torso_pitch_max_deg"] < 3.0
-    assert m["torque_limit_exceeded"] is False
-    assert m["grf_double_humped"] is True
-    assert m["impact_peak_bw"] <= 1.5
-    assert m["grf_vertical_corr_winter"] >= 0.9
+    check_acceptance(m)

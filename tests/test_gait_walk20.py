@@ -6,33 +6,21 @@ steps), so the figures must hold on neighbouring trajectories too, not only on o
 from __future__ import annotations
 
 import pytest
+from walk_acceptance import check_acceptance
 
 from slipctl.gait.metrics import walk_metrics
 from slipctl.gait.runner import walk
 from slipctl.gait.scenario import Scenario
 
 
-def _check_acceptance(m: dict) -> None:
-    assert m["steps_completed"] == 20 and m["fell"] is False
-    # steady state (from the third step): RMS < 5 mm, max < 20 mm, pitch within ±3°
-    assert m["torso_tracking_rms_m"] < 0.005
-    assert m["torso_tracking_max_m"] < 0.020
-    assert m["torso_pitch_max_deg"] < 3.0
-    assert m["torque_limit_exceeded"] is False
-    # per-foot vertical GRF: double-humped, no landing spike above 1.5 BW, Winter-like shape
-    assert m["grf_double_humped"] is True
-    assert m["impact_peak_bw"] <= 1.5
-    assert m["grf_vertical_corr_winter"] >= 0.9
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("speed", [1.2, 1.3])
 def test_twenty_steps_smooth(speed):
-    _check_acceptance(walk_metrics(walk(speed=speed, steps=20)))
+    check_acceptance(walk_metrics(walk(speed=speed, steps=20)))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("speed, seed", [(1.2, 1), (1.3, 2)])
 def test_twenty_steps_smooth_on_a_neighbouring_trajectory(speed, seed):
     tiny = Scenario("tiny_noise", angle_noise_sd=1e-9, velocity_noise_sd=1e-9, noise_seed=seed)
-    _check_acceptance(walk_metrics(walk(speed=speed, steps=20, scenario=tiny)))
+    check_acceptance(walk_metrics(walk(speed=speed, steps=20, scenario=tiny)))

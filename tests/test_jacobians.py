@@ -86,21 +86,21 @@ def test_simulator_contact_kinematics_vs_fd(human):
     q[3:] += rng.normal(scale=0.02, size=8)
     v = rng.normal(scale=0.1, size=m.nv)
     sim.contacts(q, v)
-    depth0 = list(sim._depth)
+    depth0 = list(sim.sphere_row("depth"))
     for i, c in enumerate(human.contact_spheres):
         pin.framesForwardKinematics(m, d, q)
         p = d.oMf[c.frame_id].translation
-        assert sim._px[i] == pytest.approx(p[0], abs=1e-14)
+        assert sim.sphere_row("px")[i] == pytest.approx(p[0], abs=1e-14)
         assert depth0[i] == pytest.approx(c.radius - p[2], abs=1e-14)
     # penetration rate: ḋ = -ż of the centre (= of the point below it)
     sim.contacts(pin.integrate(m, q, H * v), v)
-    dp = list(sim._depth)
+    dp = list(sim.sphere_row("depth"))
     sim.contacts(pin.integrate(m, q, -H * v), v)
-    dm = list(sim._depth)
+    dm = list(sim.sphere_row("depth"))
     sim.contacts(q, v)
     a_v = sim.contact_params.damping
     k_v = sim.contact_params.stiffness
     for i in range(4):
         rate = (dp[i] - dm[i]) / (2 * H)
-        expect = k_v * sim._vol[i] * (1 + a_v * rate)
-        assert sim._fz[i] == pytest.approx(max(expect, 0.0), rel=1e-6)
+        expect = k_v * sim.sphere_row("volume")[i] * (1 + a_v * rate)
+        assert sim.sphere_row("fz")[i] == pytest.approx(max(expect, 0.0), rel=1e-6)

@@ -295,7 +295,8 @@ class Simulator:
         self._kb, self._cb = float(prm.bristle_stiffness), float(prm.bristle_damping)
         self._zmax = self._mu / self._kb
         # bristle deflections [m]: committed at the end of the last step (_zc) and the ones
-        # the last evaluation used (_ze); _hb = time since the committed state [s] of the
+        # the last evaluation used (sphere_row("bristle")); _hb = time since the committed
+        # state [s] of the
         # evaluation (dt for semi-implicit Euler: the deflection follows the slip velocity
         # of the state the force acts at; the stage time for rk4 / Dormand-Prince)
         # per-sphere buffers of the last evaluation, rows: depth [m], volume [m³], f_x [N],
@@ -467,38 +468,14 @@ class Simulator:
             return self._sph[:8].tolist()
         return [list(r) for r in self._pyrows]
 
-    # per-sphere views of the last evaluation (lists; tests and the log read them)
-    @property
-    def _depth(self) -> list[float]:
-        return self._rows()[0]
+    #: Row of each per-sphere quantity in :meth:`_rows`.
+    _ROW = {"depth": 0, "volume": 1, "fx": 2, "fz": 3, "px": 4, "pz": 5, "slip": 6, "bristle": 7}
 
-    @property
-    def _vol(self) -> list[float]:
-        return self._rows()[1]
-
-    @property
-    def _fx(self) -> list[float]:
-        return self._rows()[2]
-
-    @property
-    def _fz(self) -> list[float]:
-        return self._rows()[3]
-
-    @property
-    def _px(self) -> list[float]:
-        return self._rows()[4]
-
-    @property
-    def _pz(self) -> list[float]:
-        return self._rows()[5]
-
-    @property
-    def _slip(self) -> list[float]:
-        return self._rows()[6]
-
-    @property
-    def _ze(self) -> list[float]:
-        return self._rows()[7]
+    def sphere_row(self, quantity: str) -> list[float]:
+        """One per-sphere quantity of the last evaluation (``human.contact_spheres`` order):
+        ``depth`` [m], ``volume`` [m³], ``fx``, ``fz`` [N], ``px``, ``pz`` [m] (point of
+        application), ``slip`` [m/s], ``bristle`` [m] (deflection)."""
+        return self._rows()[self._ROW[quantity]]
 
     # ------------------------------------------------------------------ physics
     def _contact_tau(self, q: np.ndarray, v: np.ndarray) -> None:
