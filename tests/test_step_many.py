@@ -235,35 +235,3 @@ def test_blocks_stay_valid_across_record_buffers_and_copies(human):
     assert (b_twin.q == b_orig.q).all()
     with pytest.raises(IndexError):
         first.contacts(5)
-
-
-@needs_cc
-def test_kernel_loop_and_python_loop_give_the_same_doubles(monkeypatch, human):
-    """slip_block (the kernel calls pin.forwardKinematics / pin.aba through the Python C API)
-    against the same calls from the Python loop, with == ; a Ctrl-C inside either keeps the
-    steps before it."""
-    results = {}
-    for mode in ("c", "python"):
-        monkeypatch.setattr(simulator_module, "_BLOCK_LOOP", mode)
-        a, b = Simulator(human), Simulator(human)
-        forces, _ = _sequence(human, a, b, blocks=28)
-        results[mode] = (np.array(forces), b.bristle_deflection)
-    assert np.array_equal(results["c"][0], results["python"][0])
-    assert results["c"][1] == results["python"][1]
-    assert b._kblock is not None
-    q = human.standing_configuration(height_above_ground=0.001)
-    v, tau = np.zeros(human.nv), np.zeros(human.nv)
-    real = simulator_module.pin.aba
-    for mode in ("c", "python"):
-        monkeypatch.setattr(simulator_module, "_BLOCK_LOOP", mode)
-        def aba(*args, calls=[]):  # noqa: B006 - the call counter of this mode
-            calls.append(1)
-            if len(calls) == 6:
-                raise KeyboardInterrupt
-            return real(*args)
-
-        monkeypatch.setattr(simulator_module.pin, "aba", aba)
-        blk = Simulator(human).step_many(q, v, tau, 9)
-        monkeypatch.setattr(simulator_module.pin, "aba", real)
-        assert blk.steps == 5 and isinstance(blk.error, KeyboardInterrupt), mode
-        assert np.isfinite(blk.q).all()

@@ -31,8 +31,6 @@ Table layouts (built by the simulator, read here):
   buffer address, next row, row length, n_left, n_right, the left then the right sphere
   indices; a row is q, v after the step, the 8 × n sphere rows of its evaluation, and per
   foot (left, right) its force (f_x, normal force) and centre of pressure (x, z).
-* ``ctx[10..13]``: ``slip_block``'s Python objects (addresses): the kinematics callable and
-  its argument tuple, ``pin.aba`` and its argument tuple (kept alive by the simulator).
 * ``ctx[8]``: 0 (read ``J`` = data.J, after ``pin.computeJointJacobians``) or the address of
   nv uint64 addresses, the world translation of each v index's joint in data.oMi (the
   kernel forms the Jacobian rows itself after ``pin.forwardKinematics``, 0.6 µs cheaper).
@@ -315,43 +313,6 @@ int slip_euler_rec(const uint64_t *ctx)
     rt[1] += 1;
     return code;
 }
-
-/* The Python C API of the running interpreter (weak: NULL when the library is loaded where
-   the interpreter does not export it; slip_block then returns -2). ctypes.PyDLL holds the
-   GIL during the call. */
-extern void *PyObject_Call(void *callable, void *args, void *kwargs) __attribute__((weak));
-extern void Py_DecRef(void *o) __attribute__((weak));
-extern int PyErr_CheckSignals(void) __attribute__((weak));
-
-/* n more steps of Simulator.step_many's block, each: the kinematics callable ctx[10] with the
-   argument tuple ctx[11] (pin.forwardKinematics(model, data, q)), slip_eval, the callable
-   ctx[12] with ctx[13] (pin.aba(model, data, q, v, out)), slip_euler_rec: the calls of the
-   Python loop, in its order. Stops after a step leaving a non-finite state. Returns the OR
-   of the step codes, -1 with a Python exception set (raised by a call, or a Ctrl-C seen by
-   PyErr_CheckSignals before a step), -2 if the C API is missing (nothing done). */
-int slip_block(const uint64_t *ctx, int n)
-{
-    void *kin = (void *)(uintptr_t)ctx[10], *kin_args = (void *)(uintptr_t)ctx[11];
-    void *aba = (void *)(uintptr_t)ctx[12], *aba_args = (void *)(uintptr_t)ctx[13];
-    int flags = 0, j;
-    if (!PyObject_Call || !Py_DecRef || !PyErr_CheckSignals) return -2;
-    for (j = 0; j < n; j++) {
-        void *r;
-        int code;
-        if (PyErr_CheckSignals() < 0) return -1;
-        r = PyObject_Call(kin, kin_args, 0);
-        if (!r) return -1;
-        Py_DecRef(r);
-        slip_eval(ctx);
-        r = PyObject_Call(aba, aba_args, 0);
-        if (!r) return -1;
-        Py_DecRef(r);
-        code = slip_euler_rec(ctx);
-        flags |= code;
-        if (code & 1) break;
-    }
-    return flags;
-}
 """
 
 _NAME, _FILE = "ckernel", "slip_kernel.so"
@@ -366,9 +327,8 @@ def source_hash() -> str:
 
 
 def load() -> tuple | None:
-    """``(slip_eval, slip_euler, slip_finish, slip_checked_eval, slip_euler_rec, slip_block,
-    dll)``: ctypes functions of the simulator's address table (``uint64*``; ``slip_block``
-    also takes a step count), or None.
+    """``(slip_eval, slip_euler, slip_finish, slip_checked_eval, slip_euler_rec, dll)``:
+    ctypes functions of one ``uint64*`` argument (the simulator's address table), or None.
 
     None when ``SLIPCTL_NO_CKERNEL`` is set to a non-empty value other than ``0``, when no C
     compiler is found, or when compiling/loading fails (then the pure-Python path runs).
@@ -385,9 +345,9 @@ def load() -> tuple | None:
         return None
     fns = []
     for name in ("slip_eval", "slip_euler", "slip_finish", "slip_checked_eval",
-                 "slip_euler_rec", "slip_block"):
+                 "slip_euler_rec"):
         f = getattr(dll, name)
-        f.argtypes = [ctypes.c_void_p] + ([ctypes.c_int] if name == "slip_block" else [])
+        f.argtypes = [ctypes.c_void_p]
         f.restype = ctypes.c_int if name != "slip_finish" else None
         fns.append(f)
     _cached = (*fns, dll)

@@ -54,10 +54,6 @@ from .contact import (
 from .model import SIDES, HumanModel
 
 INTEGRATORS = ("semi_implicit", "rk4", "adaptive")
-#: How step_many runs the steps after a block's first: ``"c"`` (the kernel's loop, which
-#: calls pin.forwardKinematics / pin.aba through the Python C API) or ``"python"`` (the same
-#: calls from a Python loop; also used when the interpreter does not export its C API).
-_BLOCK_LOOP = "c"
 _ND = np.ndarray
 _F64 = np.dtype(np.float64)
 _PI3 = math.pi / 3.0
@@ -328,7 +324,7 @@ class Simulator:
     _KERNEL_ATTRS = ("_kern", "_keval", "_keuler", "_kfinish", "_kcheck", "_ctx", "_ctx_p",
                      "_org", "_kin", "_itab", "_dtab", "_ddq", "_x", "_xq", "_xv", "_xt",
                      "_out", "_tcb", "_J", "_keulerrec", "_rect", "_chunk", "_crow",
-                     "_chunk_buf", "_kblock", "_blk_calls")
+                     "_chunk_buf")
 
     def __getstate__(self) -> dict:
         """Copy/pickle support: the kernel's address table would point into the original's
@@ -421,13 +417,11 @@ class Simulator:
             [0, 0, 2 * nv + 8 * n + 8, len(self._left_idx), len(self._right_idx),
              *self._left_idx, *self._right_idx], dtype=np.uint64)
         bufs = (self._J, self._x, self._out, self._sph, self._dtab, self._itab, ddq, self._tcb)
-        self._ctx = np.array([b.ctypes.data for b in bufs] + [0, self._rect.ctypes.data,
-                                                              0, 0, 0, 0], dtype=np.uint64)
+        self._ctx = np.array([b.ctypes.data for b in bufs] + [0, self._rect.ctypes.data],
+                             dtype=np.uint64)
         self._ctx_p = self._ctx.ctypes.data
         self._kern = kern
         self._keval, self._keuler, self._kfinish, self._kcheck, self._keulerrec = kern[:5]
-        self._kblock = kern[5]
-        self._blk_calls: tuple = ()  # slip_block's callables and argument tuples (alive)
         self._kin = pin.computeJointJacobians  # what the kernel needs before slip_eval
         if types is not None and len(types) == nv:
             self._setup_kernel_origins(types)
@@ -868,19 +862,14 @@ class Simulator:
         try:
             aba(m, d, xq, xv, out)
             code = flags = keuler(ctx)
-            if n > 1 and not code & 1:
-                res = -2 if _BLOCK_LOOP == "python" else self._block(kin, aba, n - 1)
-                if res == -2:  # the same calls from Python
-                    j = 1
-                    while j < n and not code & 1:
-                        kin(m, d, xq)
-                        keval(ctx)
-                        aba(m, d, xq, xv, out)
-                        code = keuler(ctx)
-                        flags |= code
-                        j += 1
-                else:
-                    flags |= res
+            j = 1
+            while j < n and not code & 1:  # stops after a step leaving a non-finite state
+                kin(m, d, xq)
+                keval(ctx)
+                aba(m, d, xq, xv, out)
+                code = keuler(ctx)
+                flags |= code
+                j += 1
         except KeyboardInterrupt as exc:  # Ctrl-C between two steps: the block so far
             if int(rt[1]) == r0:
                 raise
@@ -896,25 +885,14 @@ class Simulator:
 
     @property
     def step_many_path(self) -> str:
-        """Which path :meth:`step_many` takes: ``"kernel block"`` (compiled kernel, its
-        ``slip_block`` loop), ``"kernel, Python loop"`` or ``"loop over step()"`` (no compiler,
-        push, terrain, rk4 / adaptive)."""
+        """Which path :meth:`step_many` takes: ``"kernel"`` (the compiled evaluation and Euler
+        update, the torque held) or ``"loop over step()"`` (no compiler, push, terrain,
+        rk4 / adaptive)."""
         if self._kern is None or self.integrator != "semi_implicit" or (
             self.external_wrench is not None
         ):
             return "loop over step()"
-        return "kernel block" if _BLOCK_LOOP == "c" else "kernel, Python loop"
-
-    def _block(self, kin: Callable, aba: Callable, n: int) -> int:
-        """Run ``n`` steps in the kernel's ``slip_block`` (it calls ``kin`` and ``aba`` through
-        the Python C API); -2 if that is not available."""
-        calls = self._blk_calls
-        if not calls or calls[0] is not kin or calls[2] is not aba:
-            m, d = self.model, self.data
-            calls = (kin, (m, d, self._xq), aba, (m, d, self._xq, self._xv, self._out))
-            self._blk_calls = calls  # keeps the objects alive while ctx holds their ids
-            self._ctx[10:14] = [id(c) for c in calls]
-        return self._kblock(self._ctx_p, n)
+        return "kernel"
 
     def _new_chunk(self, rows: int) -> tuple:
         nv, n = self.model.nv, len(self._geom)
