@@ -332,6 +332,38 @@ class _Assembler:
         return self.A[:n_eq], self.b[:n_eq], self.Bk
 
 
+def _flat_force_rows_template(n_eq: int, r0: int) -> np.ndarray:
+    """The constant entries of the flat-foot equality rows (``n_eq``, 20): from row ``r0``,
+    per leg ``F_i − λ_i`` with ``λ_i = f_heel + f_meta`` (the eqn-57 rows; their ``m_i J_c``
+    and right-hand side are filled per tick), then per foot the normal-force copy
+    ``N_i − f_h,z − f_m,z = 0``."""
+    A = np.zeros((n_eq, N_U_FLAT))
+    for i, side in enumerate(SIDES):
+        idx = FLAT_INDEX[side]
+        for pad in idx["pads"]:
+            A[r0 + 2 * i, pad[0]] -= 1.0
+            A[r0 + 2 * i + 1, pad[1]] -= 1.0
+        A[r0 + 2 * i, idx["force"][0]] += 1.0
+        A[r0 + 2 * i + 1, idx["force"][1]] += 1.0
+        A[r0 + 4 + i, idx["normal"]] = 1.0
+        A[r0 + 4 + i, [idx["pads"][0][1], idx["pads"][1][1]]] = -1.0
+    return A
+
+
+def _fill_pad_force_map(G: np.ndarray, layout: tuple, row0: int, col0: int) -> None:
+    """Write the constant part of the map from the 8 pad-force unknowns to each contact's
+    multipliers into ``G`` at ``(row0, col0)``: a flat foot's (F_x, F_z) is the sum of its
+    two pads' forces (its moment row is filled per tick), a pinned foot's is its pad's."""
+    row = row0
+    for side, nrow, kp in layout:
+        cols = col0 + 4 * SIDES.index(side)
+        if nrow == 3:
+            G[row : row + 2, cols : cols + 4] = ((1.0, 0.0, 1.0, 0.0), (0.0, 1.0, 0.0, 1.0))
+        else:
+            G[row : row + 2, cols + 2 * kp : cols + 2 * kp + 2] = np.eye(2)
+        row += nrow
+
+
 class _FlatStructure(NamedTuple):
     """Cached index structure of the flat-foot equality rows for one contact layout."""
 
@@ -637,25 +669,8 @@ class DoubleStanceController:
         rhs = np.zeros((len(k), 7 + n_rows), order="F")
         rhs[self._act_in(k), np.arange(6)] = 1.0  # S_rᵀ
         G = np.zeros((n_rows, 8))  # contact multipliers from the 8 pad-force unknowns
-        row = 0
-        for side, nrow, kp in layout:
-            cols = 4 * SIDES.index(side)
-            if nrow == 3:
-                G[row : row + 2, cols : cols + 4] = ((1.0, 0.0, 1.0, 0.0), (0.0, 1.0, 0.0, 1.0))
-            else:
-                G[row : row + 2, cols + 2 * kp : cols + 2 * kp + 2] = np.eye(2)
-            row += nrow
-        A = np.zeros((n_eq, N_U_FLAT))
-        r0 = 3 + n_rows
-        for i, side in enumerate(SIDES):
-            idx = FLAT_INDEX[side]
-            for pad in idx["pads"]:
-                A[r0 + 2 * i, pad[0]] -= 1.0
-                A[r0 + 2 * i + 1, pad[1]] -= 1.0
-            A[r0 + 2 * i, idx["force"][0]] += 1.0
-            A[r0 + 2 * i + 1, idx["force"][1]] += 1.0
-            A[r0 + 4 + i, idx["normal"]] = 1.0
-            A[r0 + 4 + i, [idx["pads"][0][1], idx["pads"][1][1]]] = -1.0
+        _fill_pad_force_map(G, layout, 0, 0)
+        A = _flat_force_rows_template(n_eq, 3 + n_rows)
         hit = _FlatStructure(
             k, np.ix_(k, k), n_rows, n_eq, rhs, G, A, np.asarray(self.layout.base_v, dtype=int)
         )
@@ -709,24 +724,8 @@ class DoubleStanceController:
         G = np.zeros((7 + n_rows, 15))
         G[np.arange(6), np.arange(6)] = 1.0
         G[6 + n_rows, 14] = 1.0
-        row = 0
-        for side, nrow, kp in layout:
-            cols = 6 + 4 * SIDES.index(side)
-            if nrow == 3:
-                G[6 + row : 8 + row, cols : cols + 4] = ((1.0, 0.0, 1.0, 0.0), (0.0, 1.0, 0.0, 1.0))
-            else:
-                G[6 + row : 8 + row, cols + 2 * kp : cols + 2 * kp + 2] = np.eye(2)
-            row += nrow
-        A = np.zeros((n_eq, N_U_FLAT))
-        for i, side in enumerate(SIDES):
-            idx = FLAT_INDEX[side]
-            for pad in idx["pads"]:
-                A[r0 + 2 * i, pad[0]] -= 1.0
-                A[r0 + 2 * i + 1, pad[1]] -= 1.0
-            A[r0 + 2 * i, idx["force"][0]] += 1.0
-            A[r0 + 2 * i + 1, idx["force"][1]] += 1.0
-            A[r0 + 4 + i, idx["normal"]] = 1.0
-            A[r0 + 4 + i, [idx["pads"][0][1], idx["pads"][1][1]]] = -1.0
+        _fill_pad_force_map(G, layout, 6, 6)
+        A = _flat_force_rows_template(n_eq, r0)
         # Rows acting on the accelerations: the torso's (unit rows), the contacts' J, the leg
         # COMs' m J_c; filled per tick, all columns (the kept ones are taken at once).
         E = np.zeros((r0 + 4, self.nv))
