@@ -58,10 +58,10 @@ from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
     PassiveTorque,
     contact_of,
+    cop_or_last,
     default_passive_torque,
     effort_limits,
     fast_vector,
-    measured_cop,
     measured_normal_force,
     pad_frame_ids,
     reference_arrays,
@@ -537,16 +537,9 @@ class DoubleStanceController:
         return state
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
-        cop = measured_cop(contact_of(contacts, side))
-        if cop is not None:
-            self._last_cop[side] = cop
-            return cop, False
-        if side in self._last_cop:
-            return self._last_cop[side], True
         model, data = self.control_model.model, self.control_model.data
-        pin.framesForwardKinematics(model, data, q)
-        p = data.oMf[self.layout.legs[side].foot_frame].translation
-        return np.array([p[0], 0.0]), True
+        fid = self.layout.legs[side].foot_frame
+        return cop_or_last(self._last_cop, contacts, side, q, model, data, fid)
 
     def build_equalities(
         self,

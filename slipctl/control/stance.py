@@ -189,6 +189,25 @@ def measured_cop(contact: Any) -> np.ndarray | None:
     return cop
 
 
+def cop_or_last(
+    last: dict[str, np.ndarray], contacts: Any, side: str, q: np.ndarray, model, data, fid: int
+) -> tuple[np.ndarray, bool]:
+    """``(cop (x, z) [m], estimated)``: the measured COP of ``side`` (remembered in ``last``),
+    else the last measured one, else the ground point under frame ``fid`` at ``q``
+    (``estimated`` True for both fallbacks)."""
+    cop = measured_cop(contact_of(contacts, side))
+    if cop is not None:
+        last[side] = cop
+        return cop, False
+    if side in last:
+        return last[side], True
+    import pinocchio as pin
+
+    pin.framesForwardKinematics(model, data, q)
+    p = data.oMf[fid].translation
+    return np.array([p[0], 0.0]), True
+
+
 def measured_normal_force(contact: Any) -> float:
     """Measured vertical (normal) contact force [N] of a contact, 0 when absent."""
     if contact is None:
@@ -338,23 +357,13 @@ class StanceController:
         self._swing_act_list = {s: a.tolist() for s, a in self._swing_act.items()}
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
-        cop = measured_cop(contact_of(contacts, side))
-        if cop is not None:
-            self._last_cop[side] = cop
-            return cop, False
-        if side in self._last_cop:
-            return self._last_cop[side], True
-        import pinocchio as pin
-
         model, data = self.control_model.model, self.control_model.data
         fid = (
             model.getFrameId(f"{side}_heel")
             if model.existFrame(f"{side}_heel")
             else self.layout.legs[side].foot_frame
         )
-        pin.framesForwardKinematics(model, data, q)
-        p = data.oMf[fid].translation
-        return np.array([p[0], 0.0]), True
+        return cop_or_last(self._last_cop, contacts, side, q, model, data, fid)
 
     def compute(
         self,
