@@ -537,9 +537,9 @@ class DoubleStanceController:
         return state
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
-        model, data = self.control_model.model, self.control_model.data
+        cm = self.control_model
         fid = self.layout.legs[side].foot_frame
-        return cop_or_last(self._last_cop, contacts, side, q, model, data, fid)
+        return cop_or_last(self._last_cop, contacts, side, q, cm.model, cm.data, fid)
 
     def build_equalities(
         self,

@@ -344,6 +344,13 @@ class StanceController:
         model = self.control_model.model
         self._pad_frames = pad_frame_ids(model, self.foot_model)
         self._last_cop: dict[str, np.ndarray] = {}
+        # frame whose ground point stands in for a COP never measured: the heel, else the foot
+        self._cop_fid = {
+            s: model.getFrameId(f"{s}_heel")
+            if model.existFrame(f"{s}_heel")
+            else self.layout.legs[s].foot_frame
+            for s in SIDES
+        }
         self.last_terms: ControlModelTerms | None = None
         self._zero_nv = np.zeros(self.nv)
         self._zero2 = np.zeros(2)
@@ -357,13 +364,8 @@ class StanceController:
         self._swing_act_list = {s: a.tolist() for s, a in self._swing_act.items()}
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
-        model, data = self.control_model.model, self.control_model.data
-        fid = (
-            model.getFrameId(f"{side}_heel")
-            if model.existFrame(f"{side}_heel")
-            else self.layout.legs[side].foot_frame
-        )
-        return cop_or_last(self._last_cop, contacts, side, q, model, data, fid)
+        cm, fid = self.control_model, self._cop_fid[side]
+        return cop_or_last(self._last_cop, contacts, side, q, cm.model, cm.data, fid)
 
     def compute(
         self,
