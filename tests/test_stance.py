@@ -374,3 +374,66 @@ def test_reference_floats_validates_like_reference_arrays():
     Sample.vel = np.array([1e308, 1e308])  # finite: the overflow of a quick sum must not raise
     with np.errstate(over="ignore"):
         assert reference_floats(Sample())[2:4] == [1e308, 1e308]
+
+
+@pytest.mark.parametrize("foot_model", ["pin", "flat"])
+def test_compiled_tick_equals_the_python_tick(human, foot_model):
+    """The compiled tick (slipctl.control._stance_kernel) against the numpy/LAPACK tick at
+    random states: both sides, swing torques / accelerations / none, both clip settings; the
+    same status and every result field to 1e-9 relative, ``last_terms`` the same."""
+    import copy
+
+    from slipctl.control import _stance_kernel
+
+    if _stance_kernel.load_kernel() is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(12)
+    seen = set()
+    for side in ("left", "right"):
+        for clip in (False, True):
+            kw = dict(gains=TorsoGains.critically_damped(20.0), foot_model=foot_model)
+            fast = StanceController(human, side, clip_torques=clip, **kw)
+            slow = StanceController(human, side, clip_torques=clip, **kw)
+            slow.use_kernel = False
+            for i in range(18):
+                q, v = random_state(human.model, rng)
+                cop = cop_under_foot(human.model, q, side, rng)
+                ref = {
+                    "pos": q[:2] + rng.normal(0, 0.01, 2),
+                    "vel": v[:2] + rng.normal(0, 0.05, 2),
+                    "acc": rng.normal(0, 3.0, 2),
+                }
+                contacts = {side: {"cop": cop, "in_contact": True}}
+                swing = (None, rng.normal(0, 20.0, 3), SwingCommand(acc=rng.normal(0, 5.0, 3)))[
+                    i % 3
+                ]
+                a = fast.compute(0.0, q, v, ref, contacts, swing)
+                b = slow.compute(0.0, q, v, ref, contacts, swing)
+                assert a.status == b.status
+                seen.add(a.status)
+                for name in ("tau", "torso_acc_cmd", "torso_acc_pred", "acc_pred", "cop"):
+                    x, y = getattr(a, name), getattr(b, name)
+                    assert np.abs(x - y).max() <= 1e-9 * (1.0 + np.abs(y).max()), name
+                y = b.contact_force_pred
+                assert np.abs(a.contact_force_pred - y).max() <= 1e-9 * (1.0 + np.abs(y).max())
+                for name in ("error", "feedback", "feedforward", "error_rate"):
+                    np.testing.assert_allclose(
+                        getattr(a.targets, name), getattr(b.targets, name), atol=1e-12
+                    )
+                ca, cb = fast.last_terms.contacts[0], slow.last_terms.contacts[0]
+                assert ca.flat == cb.flat
+                np.testing.assert_allclose(ca.cop, cb.cop, atol=1e-12)
+                np.testing.assert_allclose(ca.jacobian, cb.jacobian, atol=1e-12)
+                np.testing.assert_allclose(ca.drift, cb.drift, rtol=1e-9, atol=1e-9)
+    assert {"ok", "torque_clipped"} <= seen
+    if foot_model == "flat":
+        assert "rolling" in seen
+    # a copy builds its own kernel buffers (the original's point into the original's data)
+    twin = copy.deepcopy(fast)
+    q, v = random_state(human.model, rng)
+    cop = cop_under_foot(human.model, q, "right", rng)
+    ref = {"pos": q[:2], "vel": v[:2], "acc": np.zeros(2)}
+    c = {"right": {"cop": cop}}
+    np.testing.assert_array_equal(
+        twin.compute(0, q, v, ref, c).tau, fast.compute(0, q, v, ref, c).tau
+    )

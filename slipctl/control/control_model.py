@@ -36,6 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv
 
 from ..errors import ModelError, ParameterError
 
@@ -464,9 +465,6 @@ class FeedbackLinearization:
         prescribed: Sequence[int],
         n_contact_rows: int,
     ):
-        from scipy.linalg.lapack import dgesv
-
-        self._dgesv = dgesv
         nu, nl, nc = len(unknown_tau), len(locked), int(n_contact_rows)
         if len(prescribed) != nu:
             raise ParameterError(
@@ -524,7 +522,7 @@ class FeedbackLinearization:
                 knee with the pin under the hip).
         """
         K, rhs = self._assemble(self._K, M, h, J, rhs_contact, tau_known, prescribed_values)
-        _, _, x, info = self._dgesv(K, rhs, overwrite_a=0, overwrite_b=1)
+        _, _, x, info = dgesv(K, rhs, overwrite_a=0, overwrite_b=1)
         if info != 0 or not math.isfinite(x.dot(x)):
             from ..errors import NoSolutionFound
 

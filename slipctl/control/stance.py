@@ -27,7 +27,8 @@ import numpy as np
 
 from .._validate import require_array, require_choice, require_finite, require_positive
 from ..errors import ParameterError
-from .control_model import SIDES, ControlModel, ControlModelTerms, FeedbackLinearization
+from ._stance_kernel import StanceKernel, load_kernel
+from .control_model import _LWA, SIDES, ControlModel, ControlModelTerms, FeedbackLinearization
 from .targets import TorsoGains, TorsoTargets, torso_targets_from_floats
 
 PassiveTorque = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -351,7 +352,7 @@ class StanceController:
             else self.layout.legs[s].foot_frame
             for s in SIDES
         }
-        self.last_terms: ControlModelTerms | None = None
+        self._last_terms: ControlModelTerms | None = None
         self._zero_nv = np.zeros(self.nv)
         self._zero2 = np.zeros(2)
         self._systems: dict = {}
@@ -362,6 +363,31 @@ class StanceController:
             for s in SIDES
         }
         self._swing_act_list = {s: a.tolist() for s, a in self._swing_act.items()}
+        #: Use the compiled tick (:mod:`slipctl.control._stance_kernel`) when it can be loaded;
+        #: set False to force the Python path (the same numbers to rounding).
+        self.use_kernel = True
+        self._kernel: StanceKernel | None = None
+        self._kernel_systems: dict = {}
+        self._last_state: tuple | None = None  # (q, v, side, cop, flat) of a kernel tick
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled tick's buffers behind (raw pointers into this
+        controller's Pinocchio data); the copy builds its own at its first tick."""
+        state = self.__dict__.copy()
+        state["_kernel"] = None
+        state["_kernel_systems"] = {}
+        return state
+
+    @property
+    def last_terms(self) -> ControlModelTerms | None:
+        """The control model of the last tick (:class:`ControlModelTerms`, with the contact
+        the solve used), evaluated on demand after a compiled tick."""
+        if self._last_terms is None and self._last_state is not None:
+            q, v, side, cop, flat = self._last_state
+            cm = self.control_model
+            terms = cm.evaluate_stance(q, v, side, cop, flat)
+            self._last_terms = terms
+        return self._last_terms
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
         cm, fid = self.control_model, self._cop_fid[side]
@@ -412,6 +438,26 @@ class StanceController:
         elif swing_command is not None:
             swing_tau = fast_vector("swing_command.tau", swing_command, 3, "N·m")
         ref = reference_floats(reference)
+        cop, fallback = self._cop(contacts, side, q)
+        a_pin = (
+            self._zero2
+            if cop_acceleration is None
+            else fast_vector("cop_acceleration", cop_acceleration, 2, "m/s^2")
+        )
+        passive = self._zero_nv
+        if self.passive_torque is not None:
+            passive = np.asarray(self.passive_torque(q, v), dtype=float)
+        args = (q, v, ref, side, cop, fallback, a_pin, passive, swing_tau, swing_acc)
+        if self.use_kernel:
+            cmd = self._compute_kernel(*args)
+            if cmd is not None:
+                return cmd
+        return self._compute_python(*args)
+
+    def _compute_python(
+        self, q, v, ref, side, cop, fallback, a_pin, passive, swing_tau, swing_acc
+    ) -> StanceCommand:
+        """The tick in numpy/LAPACK (what the compiled tick computes; also its fallback)."""
         targets = torso_targets_from_floats(
             q[:3].tolist(),
             v[:3].tolist(),
@@ -421,17 +467,7 @@ class StanceController:
             self.gains,
             self.pitch_reference,
         )
-        cop, fallback = self._cop(contacts, side, q)
-        a_pin = (
-            self._zero2
-            if cop_acceleration is None
-            else fast_vector("cop_acceleration", cop_acceleration, 2, "m/s^2")
-        )
-
         cm = self.control_model
-        passive = self._zero_nv
-        if self.passive_torque is not None:
-            passive = np.asarray(self.passive_torque(q, v), dtype=float)
         tau_known = passive.copy()
         mode = "acc" if swing_acc is not None else "tau"
         swing_act = self._swing_act[side]
@@ -461,7 +497,7 @@ class StanceController:
                 status = "rolling" if status == "ok" else status
             else:
                 cop_pred = np.array([x_pred, cop[1]])
-        self.last_terms = terms
+        self._last_terms, self._last_state = terms, None
         if mode == "tau" and swing_tau is not None:
             tau[swing_act] = swing_tau
         if self.clip_torques and any(
@@ -472,6 +508,101 @@ class StanceController:
             a, lam = cm.forward(terms, tau + passive, {side: a_pin})
         return StanceCommand(
             tau, targets.acc, a[:3].copy(), a, lam[:2].copy(), cop_pred, side, status, targets
+        )
+
+    def _compute_kernel(
+        self, q, v, ref, side, cop, fallback, a_pin, passive, swing_tau, swing_acc
+    ) -> StanceCommand | None:
+        """The tick through the compiled kernel; ``None`` when the Python path must run (no
+        compiler, a singular system, a torque beyond its limit)."""
+        import pinocchio as pin
+
+        cm = self.control_model
+        model, data = cm.model, cm.data
+        kern = self._kernel
+        if kern is None:
+            fn = load_kernel()
+            if fn is None:
+                self.use_kernel = False
+                return None
+            kern = self._kernel = StanceKernel(
+                fn,
+                self.nv,
+                self._nq,
+                data.M,
+                data.nle,
+                self.limits,
+                self.gains,
+                self.pitch_reference,
+                self.clip_torques,
+            )
+        mode_acc = swing_acc is not None
+        flat = self.foot_model == "flat"
+        key = (side, mode_acc, swing_tau is not None)
+        hit = self._kernel_systems.get(key)
+        if hit is None:
+            locked, _, mid = cm._stance_index[side]
+            mode = "acc" if mode_acc else "tau"
+            fl, unknown, swing_act = self._system(side, mode, locked, 3 if flat else 2)
+            edge = self._system(side, mode, locked, 2)[0]._template if flat else None
+            info = (
+                fl.nu,
+                fl.nl,
+                3 if flat else 2,
+                -1 if mid is None else mid,
+                int(mode_acc),
+                swing_act,
+                unknown,
+            )
+            hit = self._kernel_systems[key] = (fl._template, edge, info, mid)
+        K_main, K_edge, info, mid = hit
+        kern.set_system(key, K_main, K_edge, info)
+        kern.itab[6] = int(swing_tau is not None)
+        vc = kern.v
+        vc[:] = v  # the control model's velocity: the stance midfoot locked
+        if mid is not None:
+            vc[mid] = 0.0
+        kern.q[:] = q
+        kern.tk[:] = passive
+        fid = cm._foot_frame[side]
+        pin.computeAllTerms(model, data, q, vc)
+        kern.J6[...] = pin.getFrameJacobian(model, data, fid, _LWA)  # updates data.oMf[fid]
+        kern.origin[:] = data.oMf[fid].translation
+        kern.acc[:] = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        d = kern.dtab
+        d[7:13] = ref
+        d[13:15] = cop
+        d[15:17] = a_pin
+        if flat:
+            heel, meta = self._support(side)
+            d[17], d[18] = heel + self.support_margin, meta - self.support_margin
+        if swing_acc is not None:
+            d[19:22] = swing_acc
+        elif swing_tau is not None:
+            d[19:22] = swing_tau
+        code = kern.fn(kern.ctx_addr)
+        if code < 0 or code == 2:
+            return None  # singular (the Python path raises) or a torque to clip
+        nv = self.nv
+        x = kern.x
+        a = x[:nv].copy()
+        lam0 = nv + info[0] + info[1]
+        tg = kern.targets.copy()
+        targets = TorsoTargets(tg[0], tg[1], tg[2], tg[3], tg[4])
+        status = "cop_fallback" if fallback else ("rolling" if code == 1 else "ok")
+        cop_pred = kern.misc.copy() if flat else cop
+        self._last_terms = None
+        self._last_state = (q, v, side, cop_pred if code == 1 else cop, flat and code != 1)
+        return StanceCommand(
+            kern.tau.copy(),
+            targets.acc,
+            a[:3].copy(),
+            a,
+            x[lam0 : lam0 + 2].copy(),
+            cop_pred,
+            side,
+            status,
+            targets,
         )
 
     def _support(self, side: str) -> tuple[float, float]:
