@@ -404,3 +404,109 @@ def test_flat_row_assembly_kernel_equals_numpy(human):
                 assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, float(np.abs(y).max()))
             n += 1
     assert n == 12
+
+
+class _PadContact:
+    """A measured foot contact with per-pad normal forces (the simulator's attributes)."""
+
+    def __init__(self, heel: float, meta: float, cop):
+        from types import SimpleNamespace
+
+        self.spheres = (
+            SimpleNamespace(name="x_heel", normal_force=heel),
+            SimpleNamespace(name="x_metatarsal", normal_force=meta),
+        )
+        self.normal_force = heel + meta
+        self.cop = np.asarray(cop, dtype=float)
+        self.in_contact = self.normal_force > 0
+
+
+def test_pads_loaded_matches_the_sphere_detail(human):
+    """FootContact.pads_loaded (from the simulator's buffers) equals the answer read from
+    the per-sphere detail, on feet loaded flat, on the heel only and on the toes only."""
+    from slipctl.control.double_stance import _loaded_pads
+    from slipctl.multibody import Simulator
+
+    sim = Simulator(human)
+    rng = np.random.default_rng(80)
+    seen = set()
+    for res in ds_states(human, rng, 3, flat=False) + ds_states(human, rng, 3, flat=True):
+        for dz in (0.0, -0.004, 0.004):
+            q = res.q.copy()
+            q[1] += dz
+            c = sim.contacts(q, res.v)
+            for side in ("left", "right"):
+                foot = getattr(c, side)
+                got = foot.pads_loaded()
+                assert got == _loaded_pads(foot)
+                seen.add(got)
+    assert len(seen) >= 3
+
+
+@pytest.mark.parametrize("sharing", ["proportional", "min_effort"])
+def test_compiled_flat_tick_equals_numpy_tick(human, sharing):
+    """The compiled flat-foot tick (ds_tick + ds_result, Pinocchio's data read in place)
+    against the numpy/LAPACK tick of the same controller class: both feet flat, one foot
+    rolling on its heel or metatarsal pad; the same status and QP path, torques, predicted
+    accelerations, forces, COPs, hip wrenches and targets to 1e-9 relative, and the same
+    ``last_terms``."""
+    import copy
+
+    from slipctl.control import _double_stance_kernel as dsk
+
+    if dsk.load("ds_tick") is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(70 + (sharing == "min_effort"))
+    fast = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
+    slow = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
+    slow.use_kernel = False
+    pads = [(300.0, 200.0), (0.0, 350.0), (420.0, 0.0)]
+    n, statuses = 0, set()
+    for res in ds_states(human, rng, 6, flat=True):
+        q, v = res.q, res.v
+        for lp, rp in ((0, 0), (1, 2), (2, 0), (0, 1)):
+            ref = {
+                "pos": q[:2] + rng.normal(0, 0.002, 2),
+                "vel": v[:2] + rng.normal(0, 0.01, 2),
+                "acc": rng.normal(0, 1, 2),
+            }
+            contacts = {
+                "left": _PadContact(*pads[lp], res.pad_points[("left", "heel")]),
+                "right": _PadContact(*pads[rp], res.pad_points[("right", "heel")]),
+            }
+            try:
+                b = slow.compute(0.0, q, v, ref, contacts)
+            except SlipctlError:
+                with pytest.raises(SlipctlError):
+                    fast.compute(0.0, q, v, ref, contacts)
+                continue
+            a = fast.compute(0.0, q, v, ref, contacts)
+            assert a.status == b.status and a.qp.solver == b.qp.solver
+            statuses.add(a.status)
+            for name in ("tau", "torso_acc_cmd", "torso_acc_pred", "acc_pred"):
+                x, y = getattr(a, name), getattr(b, name)
+                assert np.abs(x - y).max() <= 1e-9 * (1.0 + np.abs(y).max()), name
+            for name in ("contact_force_pred", "hip_wrench", "cop"):
+                for s in ("left", "right"):
+                    x, y = getattr(a, name)[s], getattr(b, name)[s]
+                    assert np.abs(x - y).max() <= 1e-9 * (1.0 + np.abs(y).max()), (name, s)
+            np.testing.assert_array_equal(a.sharing_weights, b.sharing_weights)
+            for name in TorsoTargetsFields:
+                np.testing.assert_allclose(
+                    getattr(a.targets, name), getattr(b.targets, name), rtol=0, atol=1e-12
+                )
+            ta, tb = fast.last_terms, slow.last_terms
+            assert [c.flat for c in ta.contacts] == [c.flat for c in tb.contacts]
+            for c1, c2 in zip(ta.contacts, tb.contacts, strict=True):
+                np.testing.assert_allclose(c1.cop, c2.cop, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(c1.jacobian, c2.jacobian, rtol=0, atol=1e-12)
+            n += 1
+    assert n >= 12 and "ok" in statuses
+    # the rolling (one-pad) layouts ran through the kernel too
+    assert sum(not all(lp) for key in fast._fused_layouts for lp in key) >= 2
+    twin = copy.deepcopy(fast)  # builds its own kernel buffers on its own Pinocchio data
+    x = twin.compute(0.0, q, v, ref, contacts).tau
+    np.testing.assert_array_equal(x, fast.compute(0.0, q, v, ref, contacts).tau)
+
+
+TorsoTargetsFields = ("acc", "feedforward", "feedback", "error", "error_rate")

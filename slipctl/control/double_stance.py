@@ -53,7 +53,8 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from .._validate import require_choice, require_finite, require_positive
-from ..errors import ConfigurationError, NoSolutionFound, ParameterError
+from ..errors import NoSolutionFound, ParameterError
+from . import _double_stance_kernel as _dsk
 from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
     PassiveTorque,
@@ -65,9 +66,10 @@ from .stance import (
     measured_normal_force,
     pad_frame_ids,
     reference_arrays,
+    reference_floats,
 )
 from .targets import TorsoGains, TorsoTargets, compute_torso_targets
-from .torque_sharing import TorqueSharingResult, build_torque_sharing, load_c_function
+from .torque_sharing import TorqueSharingResult, build_torque_sharing
 
 SHARING = ("proportional", "min_effort")
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -98,238 +100,6 @@ N_U_FLAT = 20
 EFFORT_SCALE = 1e4
 N_EQ_FLAT = 15
 SHARING_PAIRS_FLAT = ((14, 16), (15, 17), (0, 3))
-
-
-#: C source of the flat-foot tick's row assembly (:meth:`DoubleStanceController._tick_flat`
-#: after its Pinocchio calls): the same arithmetic as
-#: :meth:`DoubleStanceController._assemble_flat_numpy` (~35 numpy calls, ~120 us per tick on
-#: this box) in one call; compiled lazily like the torque-sharing kernel
-#: (:func:`~slipctl.control.torque_sharing.load_c_function`), numpy path without a compiler.
-_ASSEMBLE_SOURCE = r"""
-#include <math.h>
-#include <stdint.h>
-#include <string.h>
-
-/* Equality rows of the flat-foot double stance (DoubleStanceController._tick_flat), in one
-   call: the same arithmetic as its numpy path, except the Cholesky solve (here unblocked, in
-   LAPACK dposv there).
-   ctx (uint64 addresses): 0 itab (int32), 1 dtab (double), 2 M (nv x nv), 3 h (nv),
-   4 tau_known (nv), 5 J6 left foot (6 x nv), 6 J6 right foot, 7 Jc left leg COM (3 x nv),
-   8 Jc right leg, 9 A template (n_eq x 20), 10 A (out), 11 b (out, n_eq),
-   12 [B | a0] on the kept coordinates (out, nk x 15), 13 scratch (doubles).
-   itab: 0 nv, 1 nk, 2-3 contact rows per foot (2 or 3), 4-5 pinned pad per foot (-1: flat),
-         6-8 base velocity indices, 9-14 positions of the actuated coordinates among the kept,
-         15... kept coordinates (nk).
-   dtab: 0-2 torso targets; per foot f at 3 + 9 f: r_x, r_z, the three contact right-hand
-         sides (-drift), the four moment-arm entries of G; per leg i at 21 + 3 i: m_i and the
-         two eqn-57 right-hand sides.
-   Returns 0, or 1 if the mass matrix of the kept coordinates is not positive definite. */
-
-#define PTR(T, k) ((T *)(uintptr_t)ctx[k])
-#define NU 20
-
-int ds_assemble(const uint64_t *ctx)
-{
-    const int32_t *it = PTR(const int32_t, 0);
-    const double *dt = PTR(const double, 1);
-    const double *M = PTR(const double, 2), *h = PTR(const double, 3);
-    const double *tk = PTR(const double, 4);
-    const double *J6[2] = {PTR(const double, 5), PTR(const double, 6)};
-    const double *Jc[2] = {PTR(const double, 7), PTR(const double, 8)};
-    const double *A0 = PTR(const double, 9);
-    double *A = PTR(double, 10), *b = PTR(double, 11), *Bk = PTR(double, 12);
-    double *sc = PTR(double, 13);
-    const int nv = it[0], nk = it[1];
-    const int nrow[2] = {it[2], it[3]}, kp[2] = {it[4], it[5]};
-    const int32_t *keep = it + 15;
-    const int nr = nrow[0] + nrow[1], r0 = 3 + nr, ne = 9 + nr, nE = r0 + 4, ncol = 7 + nr;
-
-    double *E = sc;              /* nE x nv */
-    double *c0 = E + nE * nv;    /* nE */
-    double *Ek = c0 + nE;        /* nE x nk */
-    double *X = Ek + nE * nk;    /* nk x ncol (right-hand sides, then solution) */
-    double *L = X + nk * ncol;   /* nk x nk */
-    double *G = L + nk * nk;     /* ncol x 15 */
-    double *R = G + ncol * 15;   /* nE x 15 */
-
-    memset(E, 0, sizeof(double) * (size_t)(nE * nv));
-    for (int i = 0; i < 3; i++) {
-        E[i * nv + it[6 + i]] = 1.0;
-        c0[i] = dt[i];
-    }
-    int row = 3;
-    for (int f = 0; f < 2; f++) {
-        const double *J = J6[f], *d = dt + 3 + 9 * f;
-        const double rx = d[0], rz = d[1];
-        for (int j = 0; j < nv; j++) {
-            E[row * nv + j] = J[0 * nv + j] + rz * J[4 * nv + j];
-            E[(row + 1) * nv + j] = J[2 * nv + j] - rx * J[4 * nv + j];
-            if (nrow[f] == 3) E[(row + 2) * nv + j] = J[4 * nv + j];
-        }
-        for (int k = 0; k < nrow[f]; k++) c0[row + k] = d[2 + k];
-        row += nrow[f];
-    }
-    for (int i = 0; i < 2; i++) {
-        const double m = dt[21 + 3 * i];
-        for (int j = 0; j < nv; j++) {
-            E[(r0 + 2 * i) * nv + j] = Jc[i][0 * nv + j] * m;
-            E[(r0 + 2 * i + 1) * nv + j] = Jc[i][2 * nv + j] * m;
-        }
-        c0[r0 + 2 * i] = dt[22 + 3 * i];
-        c0[r0 + 2 * i + 1] = dt[23 + 3 * i];
-    }
-    for (int r = 0; r < nE; r++)
-        for (int t = 0; t < nk; t++) Ek[r * nk + t] = E[r * nv + keep[t]];
-
-    /* M_r X = [S_r^T, J_r^T, tau_known - h] (eqn 56 with the accelerations eliminated) */
-    memset(X, 0, sizeof(double) * (size_t)(nk * ncol));
-    for (int i = 0; i < 6; i++) X[it[9 + i] * ncol + i] = 1.0;
-    for (int t = 0; t < nk; t++) {
-        for (int c = 0; c < nr; c++) X[t * ncol + 6 + c] = Ek[(3 + c) * nk + t];
-        X[t * ncol + 6 + nr] = tk[keep[t]] - h[keep[t]];
-    }
-    for (int t = 0; t < nk; t++)
-        for (int s = 0; s < nk; s++) L[t * nk + s] = M[keep[t] * nv + keep[s]];
-    for (int j = 0; j < nk; j++) { /* lower Cholesky */
-        double s = L[j * nk + j];
-        for (int k = 0; k < j; k++) s -= L[j * nk + k] * L[j * nk + k];
-        if (!(s > 0.0)) return 1;
-        double d = sqrt(s);
-        L[j * nk + j] = d;
-        for (int i = j + 1; i < nk; i++) {
-            double t = L[i * nk + j];
-            for (int k = 0; k < j; k++) t -= L[i * nk + k] * L[j * nk + k];
-            L[i * nk + j] = t / d;
-        }
-    }
-    for (int c = 0; c < ncol; c++) {
-        for (int i = 0; i < nk; i++) {
-            double t = X[i * ncol + c];
-            for (int k = 0; k < i; k++) t -= L[i * nk + k] * X[k * ncol + c];
-            X[i * ncol + c] = t / L[i * nk + i];
-        }
-        for (int i = nk - 1; i >= 0; i--) {
-            double t = X[i * ncol + c];
-            for (int k = i + 1; k < nk; k++) t -= L[k * nk + i] * X[k * ncol + c];
-            X[i * ncol + c] = t / L[i * nk + i];
-        }
-    }
-
-    /* G: multipliers of each contact from the 8 pad forces; torques and drift as they are */
-    memset(G, 0, sizeof(double) * (size_t)(ncol * 15));
-    for (int i = 0; i < 6; i++) G[i * 15 + i] = 1.0;
-    G[(6 + nr) * 15 + 14] = 1.0;
-    row = 0;
-    for (int f = 0; f < 2; f++) {
-        const int cols = 6 + 4 * f;
-        if (nrow[f] == 3) {
-            const double *g = dt + 3 + 9 * f + 5;
-            G[(6 + row) * 15 + cols] = 1.0;
-            G[(6 + row) * 15 + cols + 2] = 1.0;
-            G[(7 + row) * 15 + cols + 1] = 1.0;
-            G[(7 + row) * 15 + cols + 3] = 1.0;
-            for (int k = 0; k < 4; k++) G[(8 + row) * 15 + cols + k] = g[k];
-        } else {
-            G[(6 + row) * 15 + cols + 2 * kp[f]] = 1.0;
-            G[(7 + row) * 15 + cols + 2 * kp[f] + 1] = 1.0;
-        }
-        row += nrow[f];
-    }
-    for (int t = 0; t < nk; t++)
-        for (int j = 0; j < 15; j++) {
-            double s = 0.0;
-            for (int c = 0; c < ncol; c++) s += X[t * ncol + c] * G[c * 15 + j];
-            Bk[t * 15 + j] = s;
-        }
-    for (int r = 0; r < nE; r++)
-        for (int j = 0; j < 15; j++) {
-            double s = 0.0;
-            for (int t = 0; t < nk; t++) s += Ek[r * nk + t] * Bk[t * 15 + j];
-            R[r * 15 + j] = s;
-        }
-    memcpy(A, A0, sizeof(double) * (size_t)(ne * NU));
-    for (int r = 0; r < nE; r++) {
-        for (int j = 0; j < 14; j++) A[r * NU + j] += R[r * 15 + j];
-        b[r] = c0[r] - R[r * 15 + 14];
-    }
-    for (int r = nE; r < ne; r++) b[r] = 0.0;
-    return 0;
-}
-"""
-
-
-class _Assembler:
-    """Buffers of the compiled row assembly (their addresses are in ``ctx``)."""
-
-    def __init__(self, ctrl: DoubleStanceController, fn):
-        nv, keep = ctrl.nv, ctrl._keep
-        nk = len(keep)
-        self.fn = fn
-        self.itab = np.zeros(15 + nk, dtype=np.int32)
-        self.itab[0], self.itab[1] = nv, nk
-        self.itab[6:9] = ctrl.layout.base_v
-        self.itab[9:15] = ctrl._act_in(keep)
-        self.itab[15:] = keep
-        self.dtab = np.zeros(27)
-        self.M = np.zeros((nv, nv))
-        self.h = np.zeros(nv)
-        self.tk = np.zeros(nv)
-        self.J6 = (np.zeros((6, nv)), np.zeros((6, nv)))
-        self.Jc = (np.zeros((3, nv)), np.zeros((3, nv)))
-        self.A = np.zeros((N_EQ_FLAT, N_U_FLAT))
-        self.b = np.zeros(N_EQ_FLAT)
-        self.Bk = np.zeros((nk, 15))
-        n_e, ncol = 13, 13  # at most 3 + 6 + 4 rows, 7 + 6 columns
-        size = n_e * nv + n_e + n_e * nk + nk * ncol + nk * nk + ncol * 15 + n_e * 15
-        self.scratch = np.zeros(size)
-        self._A0 = np.zeros((N_EQ_FLAT, N_U_FLAT))
-        self._arrays = [
-            self.itab,
-            self.dtab,
-            self.M,
-            self.h,
-            self.tk,
-            *self.J6,
-            *self.Jc,
-            self._A0,
-            self.A,
-            self.b,
-            self.Bk,
-            self.scratch,
-        ]
-        self.ctx = np.array([a.ctypes.data for a in self._arrays], dtype=np.uint64)
-        self.ctx_addr = int(self.ctx.ctypes.data)
-        self._layout: tuple | None = None
-
-    def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
-        if layout == self._layout:
-            return
-        if tuple(side for side, _, _ in layout) != SIDES:
-            raise ConfigurationError(["foot_model"], "flat-foot layout must list both sides")
-        for f, (_, nrow, kp) in enumerate(layout):
-            self.itab[2 + f] = nrow
-            self.itab[4 + f] = -1 if kp is None else kp
-        self._A0 = A0  # kept alive: its address is in ctx
-        self._arrays[9] = A0
-        self.ctx[9] = A0.ctypes.data
-        self._layout = layout
-
-    def run(self, M, h, tau_known, torso_acc, feet, legs, n_eq):
-        """``(A, b, [B | a0])`` (views of this assembler's buffers, valid until the next call)."""
-        self.M[...] = M
-        self.h[...] = h
-        self.tk[...] = tau_known
-        vals = torso_acc.tolist()
-        for buf, (J6, rx, rz, rhs_c, moment) in zip(self.J6, feet, strict=True):
-            buf[...] = J6
-            vals += [rx, rz, *rhs_c, *moment]
-        for buf, (Jc, m_leg, cx, cz) in zip(self.Jc, legs, strict=True):
-            buf[...] = Jc
-            vals += [m_leg, cx, cz]
-        self.dtab[:] = vals
-        if self.fn(self.ctx_addr) != 0:
-            raise NoSolutionFound("control-model mass matrix not positive definite", status="1")
-        return self.A[:n_eq], self.b[:n_eq], self.Bk
 
 
 def _flat_force_rows_template(n_eq: int, r0: int) -> np.ndarray:
@@ -524,9 +294,12 @@ class DoubleStanceController:
         )
         self._tick_cache: dict = {}
         #: Use the compiled row assembly of the flat-foot tick when it can be loaded
-        #: (:data:`_ASSEMBLE_SOURCE`); set False to force the numpy path.
+        #: (:mod:`slipctl.control._double_stance_kernel`); set False to force the numpy path.
         self.use_kernel = True
-        self._asm: _Assembler | None = None
+        self._asm: _dsk.Assembler | None = None
+        self._fused: _dsk.FlatTick | None = None
+        self._qp_kw = {"contact_map": self._contact_map}
+        self._fused_layouts: dict = {}
         self._last_eval: tuple | None = None  # (q, v, cops, flat sides) of the last tick
 
     def __getstate__(self) -> dict:
@@ -534,6 +307,7 @@ class DoubleStanceController:
         the copy builds its own at its first tick."""
         state = self.__dict__.copy()
         state["_asm"] = None
+        state["_fused"] = None
         return state
 
     def _cop(self, contacts: Any, side: str, q: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -695,6 +469,8 @@ class DoubleStanceController:
         evaluated on first access after a flat-foot tick)."""
         if self._last_eval is not None:
             q, v, cops, flat_sides = self._last_eval
+            if isinstance(cops, np.ndarray):  # a compiled tick's reference points
+                cops = {"left": cops[0:2], "right": cops[2:4]}
             self._last_terms = self.control_model.evaluate(q, v, cops, flat=flat_sides)
             self._last_eval = None
         return self._last_terms
@@ -806,7 +582,7 @@ class DoubleStanceController:
         return A, b, Bk, pads, cops
 
     def _assemble_flat_numpy(self, M, h, tau_known, torso_acc, feet, legs, layout, st):
-        """numpy path of :meth:`_tick_flat`'s rows (what :data:`_ASSEMBLE_SOURCE` computes)."""
+        """numpy path of :meth:`_tick_flat`'s rows (what the compiled ``ds_assemble`` computes)."""
         n_rows, r0, rhs0, G0, A0, E, kk, c0 = st
         G = G0.copy()
         row = 3
@@ -843,17 +619,175 @@ class DoubleStanceController:
         np.subtract(c0, R[:, 14], out=b[: r0 + 4])
         return A, b, Bk
 
-    def _assembler(self, layout: tuple, A0: np.ndarray) -> _Assembler | None:
+    def _assembler(self, layout: tuple, A0: np.ndarray) -> _dsk.Assembler | None:
         """The compiled row assembly for this contact layout (``None`` without a compiler)."""
         asm = self._asm
         if asm is None:
-            fn = load_c_function(_ASSEMBLE_SOURCE, "ds-kernel", "ds_assemble")
+            fn = _dsk.load("ds_assemble")
             if fn is None:
                 self.use_kernel = False
                 return None
-            asm = self._asm = _Assembler(self, fn)
+            asm = self._asm = _dsk.Assembler(self, fn)
         asm.set_layout(layout, A0)
         return asm
+
+    def _share(
+        self, A, b, contacts, sharing_weights, normal_force_min, normal_force_max, loaded, fallback
+    ) -> tuple[TorqueSharingResult, str, np.ndarray]:
+        """The torque-sharing QP of one tick (with its relaxed and min-effort fallbacks):
+        ``(result, status, sharing weights (f_l, f_r) [N])``."""
+        flat = loaded is not None
+        if sharing_weights is None:
+            wl = measured_normal_force(contact_of(contacts, "left"))
+            wr = measured_normal_force(contact_of(contacts, "right"))
+        else:
+            w = fast_vector("sharing_weights", sharing_weights, 2, "N")
+            if np.any(w < 0):
+                raise ParameterError("sharing_weights", w.tolist(), ">= 0 [N]")
+            wl, wr = w.tolist()
+        if wl + wr <= 0.0:
+            wl = wr = 1.0  # no load information: share equally
+        w = np.array((wl, wr))
+        nf_min = nf_max = ()
+        if normal_force_min:
+            nf_min = tuple(
+                (side, float(normal_force_min[side])) for side in SIDES if side in normal_force_min
+            )
+        if normal_force_max:
+            nf_max = tuple(
+                (side, float(normal_force_max[side])) for side in SIDES if side in normal_force_max
+            )
+        bounds_key = (
+            self.min_normal_force,
+            (loaded["left"], loaded["right"]) if flat else None,
+            nf_min,
+            nf_max,
+        )
+        if self._bounds_last is not None and self._bounds_last[0] == bounds_key:
+            lower, upper = self._bounds_last[1]
+        else:
+            lower, upper = self._bounds(flat, loaded if flat else None, nf_min, nf_max)
+            self._bounds_last = (bounds_key, (lower, upper))
+        # Slowly-changing QP data (friction, limits) are handed to a QP only when they differ
+        # from what that QP holds: set_limits/set_friction validate and copy.
+        limits_key = (self.friction, bounds_key)
+
+        def qp_kwargs(qp) -> dict:
+            if self._limits_key.get(id(qp)) != limits_key:
+                self._limits_key.pop(id(qp), None)
+                qp.set_friction(self.friction)
+                qp.set_min_normal_force(0.0)  # unilateral; larger bounds are box rows on λ_z
+                qp.set_limits(lower, upper)
+                self._limits_key[id(qp)] = limits_key  # recorded once accepted
+            return self._qp_kw
+
+        weights = [[wl, wr], [wl, wr], [wl, wr]]
+        status = "cop_fallback" if fallback else "ok"
+        qp, qp_relaxed, qp_fallback = self._qps(A.shape[0])
+        try:
+            res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
+        except NoSolutionFound:
+            if qp_fallback is None:
+                raise
+            res = None
+            if self.relaxation == "slack":
+                try:
+                    res = qp_relaxed.solve(A, b, sharing_weights=weights, **qp_kwargs(qp_relaxed))
+                    status = "relaxed"
+                except NoSolutionFound:
+                    res = None
+            if res is None:
+                res = qp_fallback.solve(A, b, **qp_kwargs(qp_fallback))
+                status = "min_effort_fallback"
+        return res, status, w
+
+    def _compute_fused(
+        self,
+        fused,
+        q,
+        v,
+        reference,
+        contacts,
+        sharing_weights,
+        normal_force_min,
+        normal_force_max,
+    ) -> DoubleStanceCommand:
+        """:meth:`compute` for ``foot_model="flat"`` through the compiled tick (same numbers
+        as the numpy path to rounding; ``tests/test_double_stance.py``)."""
+        loaded = {"left": loaded_pads(contact_of(contacts, "left"))}
+        loaded["right"] = loaded_pads(contact_of(contacts, "right"))
+        A, b, Bk, targets = self._tick_fused(fused, q, v, reference_floats(reference), loaded)
+        res, status, w = self._share(
+            A, b, contacts, sharing_weights, normal_force_min, normal_force_max, loaded, False
+        )
+        fused.result(res.u)
+        a = fused.a.copy()
+        out = fused.out.copy()
+        return DoubleStanceCommand(
+            fused.tau.copy(),
+            targets.acc,
+            a[:3].copy(),
+            a,
+            {"left": out[0:2], "right": out[2:4]},
+            {"left": out[8:11], "right": out[11:14]},
+            {"left": out[4:6], "right": out[6:8]},
+            w,
+            status,
+            res,
+            targets,
+        )
+
+    def _fused_tick(self) -> _dsk.FlatTick | None:
+        """The compiled flat-foot tick (``None`` without a compiler: the numpy path runs)."""
+        fused = self._fused
+        if fused is None:
+            tick_fn, result_fn = _dsk.load("ds_tick"), _dsk.load("ds_result")
+            if tick_fn is None or result_fn is None:
+                self.use_kernel = False
+                return None
+            fused = self._fused = _dsk.FlatTick(self, tick_fn, result_fn)
+        return fused
+
+    def _tick_fused(self, fused, q, v, ref, loaded):
+        """:meth:`_tick_flat` and the torso targets through ``ds_tick``: one
+        ``computeAllTerms`` pass plus the frame, subtree-COM and Jacobian calls, the rest in C.
+
+        Returns:
+            ``(A, b, [B | a0], targets)`` (the arrays are the kernel's buffers).
+        """
+        model, data = self._model, self._data
+        key = (loaded["left"], loaded["right"])
+        hit = self._fused_layouts.get(key)
+        if hit is None:
+            layout = tuple(
+                (side, 3, None) if lp[0] and lp[1] else (side, 2, 0 if lp[0] else 1)
+                for side, lp in zip(SIDES, key, strict=True)
+            )
+            st = self._tick_structure(layout)
+            flat_sides = tuple(s for s, nrow, _ in layout if nrow == 3)
+            hit = self._fused_layouts[key] = (layout, st[1], st[5], flat_sides)
+        layout, n_eq, A0, flat_sides = hit
+        fused.set_layout(layout, A0)
+        vc = fused.vc
+        vc[:] = v
+        for i in self._locked_v:
+            vc[i] = 0.0
+        fused.q[:] = q
+        if self.passive_torque is not None and self._passive_matters:
+            fused.tk[:] = self.passive_torque(q, v)
+        fused.ptab[7:13] = ref
+        pin.computeAllTerms(model, data, q, vc)
+        pin.updateFramePlacements(model, data)
+        for J6, facc, fid in zip(fused.J6, fused.facc, self._foot_frames, strict=True):
+            J6[...] = pin.getFrameJacobian(model, data, fid, _LWA)
+            facc[:] = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
+        for Jc, j in zip(fused.Jc, self._hip_joints, strict=True):
+            Jc[...] = pin.jacobianSubtreeCenterOfMass(model, data, j)
+        A, b, Bk = fused.tick(n_eq)
+        tg = fused.targets.copy()
+        self._last_eval = (q, vc.copy(), fused.geo[8:12].copy(), flat_sides)
+        return A, b, Bk, TorsoTargets(tg[0], tg[1], tg[2], tg[3], tg[4])
 
     def pad_points(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Side -> ``(2, 2)`` world ``(x, z)`` of the heel and metatarsal pads' lowest points
@@ -1003,21 +937,32 @@ class DoubleStanceController:
         """
         q = fast_vector("q", q, self.control_model.model.nq, "m, rad")
         v = fast_vector("v", v, self.nv, "m/s, rad/s")
+        flat = self.foot_model == "flat"
+        if flat and self.use_kernel:
+            fused = self._fused if self._fused is not None else self._fused_tick()
+            if fused is not None:
+                return self._compute_fused(
+                    fused,
+                    q,
+                    v,
+                    reference,
+                    contacts,
+                    sharing_weights,
+                    normal_force_min,
+                    normal_force_max,
+                )
+        fallback = False
         pos, vel, acc = reference_arrays(reference)
         targets = compute_torso_targets(
             q[:3], v[:3], pos, vel, acc, self.gains, self.pitch_reference, check=False
         )
-        flat = self.foot_model == "flat"
         if self.passive_torque is not None and (self._passive_matters or not flat):
             tau_known = np.asarray(self.passive_torque(q, v), dtype=float)
         else:
             tau_known = self._zero_nv  # acts on the locked midfeet only: no effect
-        fallback = False
+        loaded = None
         if flat:
-            loaded = {}
-            for side in SIDES:
-                lp = _loaded_pads(contact_of(contacts, side))
-                loaded[side] = (True, True) if lp is None or not any(lp) else lp
+            loaded = {s: loaded_pads(contact_of(contacts, s)) for s in SIDES}
             A, b, Bk, pads, cops = self._tick_flat(q, v, loaded, targets.acc, tau_known)
         else:
             cops = {}
@@ -1028,67 +973,9 @@ class DoubleStanceController:
             A, b, B, a0 = self.build_equalities(terms, targets.acc, tau_known, cop_acceleration)
             self._last_terms, self._last_eval = terms, None
 
-        if sharing_weights is None:
-            w = np.array([measured_normal_force(contact_of(contacts, s)) for s in SIDES])
-        else:
-            w = fast_vector("sharing_weights", sharing_weights, 2, "N")
-            if np.any(w < 0):
-                raise ParameterError("sharing_weights", w.tolist(), ">= 0 [N]")
-        if w.sum() <= 0.0:
-            w = np.ones(2)  # no load information: share equally
-        nf_min = tuple(
-            (side, float(normal_force_min[side]))
-            for side in SIDES
-            if side in (normal_force_min or ())
+        res, status, w = self._share(
+            A, b, contacts, sharing_weights, normal_force_min, normal_force_max, loaded, fallback
         )
-        nf_max = tuple(
-            (side, float(normal_force_max[side]))
-            for side in SIDES
-            if side in (normal_force_max or ())
-        )
-        bounds_key = (
-            self.min_normal_force,
-            tuple(loaded.values()) if flat else None,
-            nf_min,
-            nf_max,
-        )
-        if self._bounds_last is not None and self._bounds_last[0] == bounds_key:
-            lower, upper = self._bounds_last[1]
-        else:
-            lower, upper = self._bounds(flat, loaded if flat else None, nf_min, nf_max)
-            self._bounds_last = (bounds_key, (lower, upper))
-        # Slowly-changing QP data (friction, limits) are handed to a QP only when they differ
-        # from what that QP holds: set_limits/set_friction validate and copy.
-        limits_key = (self.friction, bounds_key)
-
-        def qp_kwargs(qp) -> dict:
-            if self._limits_key.get(id(qp)) != limits_key:
-                self._limits_key.pop(id(qp), None)
-                qp.set_friction(self.friction)
-                qp.set_min_normal_force(0.0)  # unilateral; larger bounds are box rows on λ_z
-                qp.set_limits(lower, upper)
-                self._limits_key[id(qp)] = limits_key  # recorded once accepted
-            return dict(contact_map=self._contact_map)
-
-        wl, wr = float(w[0]), float(w[1])
-        weights = [[wl, wr], [wl, wr], [wl, wr]]
-        status = "cop_fallback" if fallback else "ok"
-        qp, qp_relaxed, qp_fallback = self._qps(A.shape[0])
-        try:
-            res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
-        except NoSolutionFound:
-            if qp_fallback is None:
-                raise
-            res = None
-            if self.relaxation == "slack":
-                try:
-                    res = qp_relaxed.solve(A, b, sharing_weights=weights, **qp_kwargs(qp_relaxed))
-                    status = "relaxed"
-                except NoSolutionFound:
-                    res = None
-            if res is None:
-                res = qp_fallback.solve(A, b, **qp_kwargs(qp_fallback))
-                status = "min_effort_fallback"
         u = res.u
         tau = np.zeros(self.nv)
         tau[self._act] = u[TAU]
@@ -1121,6 +1008,14 @@ class DoubleStanceController:
         return DoubleStanceCommand(
             tau, targets.acc, a[:3].copy(), a, contact_force, hip, cops, w, status, res, targets
         )
+
+
+def loaded_pads(contact: Any) -> tuple[bool, bool]:
+    """``(heel loaded, metatarsal loaded)`` of a measured foot contact, ``(True, True)`` when
+    it does not say (no sphere detail, or neither pad loaded: the foot is taken as flat)."""
+    pads = getattr(contact, "pads_loaded", None)  # the simulator's FootContact
+    lp = pads() if pads is not None else _loaded_pads(contact)
+    return (True, True) if lp is None or not any(lp) else lp
 
 
 def _loaded_pads(contact: Any) -> tuple[bool, bool] | None:

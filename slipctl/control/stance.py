@@ -213,13 +213,14 @@ def measured_normal_force(contact: Any) -> float:
     """Measured vertical (normal) contact force [N] of a contact, 0 when absent."""
     if contact is None:
         return 0.0
-    f = (
-        contact.get("normal_force", 0.0)
-        if isinstance(contact, Mapping)
-        else getattr(contact, "normal_force", 0.0)
-    )
+    if isinstance(contact, dict):
+        f = contact.get("normal_force", 0.0)
+    else:
+        f = getattr(contact, "normal_force", _ABSENT)  # the simulator's FootContact
+        if f is _ABSENT:
+            f = contact.get("normal_force", 0.0) if isinstance(contact, Mapping) else 0.0
     f = float(f)
-    return f if np.isfinite(f) else 0.0
+    return f if math.isfinite(f) else 0.0
 
 
 def default_passive_torque(robot: Any) -> PassiveTorque | None:

@@ -1450,10 +1450,11 @@ class TorqueSharingQP:
         c, y, info = _POSV(AW @ Aa.T, ba)
         if info != 0:
             return int(info) - 1 if info > 0 else None  # the first dependent row
-        x = y @ AW
-        dy, _ = _POTRS(c, ba - Aa @ x)
-        y += dy
-        x = y @ AW
+        with np.errstate(invalid="ignore", over="ignore"):  # a near-singular set: checked below
+            x = y @ AW
+            dy, _ = _POTRS(c, ba - Aa @ x)
+            y += dy
+            x = y @ AW
         ymax = float(np.abs(y).max())
         if not math.isfinite(ymax):
             return None

@@ -362,6 +362,25 @@ class FootContact:
             return {names[i]: fz[i] for i in self._idx}
         return {sp.name: sp.normal_force for sp in self.spheres}
 
+    def pads_loaded(self) -> tuple[bool, bool]:
+        """``(heel loaded, metatarsal loaded)``: whether any of this foot's spheres named
+        ``*heel`` / ``*metatarsal`` carries a normal force > 0 (from the per-sphere buffers,
+        without building :attr:`spheres`)."""
+        snap = self._snap
+        if type(snap) is SphereBuffer:
+            fz, names = snap.fz(), snap.names
+            pairs = ((names[i], fz[i]) for i in self._idx)
+        else:
+            pairs = ((sp.name, sp.normal_force) for sp in self.spheres)
+        heel = meta = False
+        for name, f in pairs:
+            if f > 0.0:
+                if name.endswith("heel"):
+                    heel = True
+                elif name.endswith("metatarsal"):
+                    meta = True
+        return heel, meta
+
     @property
     def spheres(self) -> tuple[SphereContact, ...]:
         if self._spheres is None:
