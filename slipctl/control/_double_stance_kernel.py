@@ -471,18 +471,39 @@ class FlatTick(Assembler):
         r_ctx += [self.out.ctypes.data + 8 * k for k in (0, 4, 8)]
         self.r_ctx = np.array(r_ctx, dtype=np.uint64)
         self.r_ctx_addr = int(self.r_ctx.ctypes.data)
+        self._rows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.rows = (self.A, self.b)
 
     def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
         if layout == self._layout:
             return
         super().set_layout(layout, A0)
+        self._point_rows(A0.shape[0])
 
-    def tick(self, n_eq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run ``ds_tick`` on the buffers filled by the caller; ``(A, b, [B | a0])`` (views of
-        this object's buffers, valid until the next call)."""
+    def use_rows(self, n_eq: int, A: np.ndarray, b: np.ndarray) -> None:
+        """Write the rows of layouts with ``n_eq`` equalities straight into ``A`` ``(n_eq, 20)``
+        and ``b`` ``(n_eq,)`` (the torque-sharing QP's kernel inputs: no copy per tick)."""
+        if A.shape != (n_eq, N_U_FLAT) or b.shape != (n_eq,):
+            raise ConfigurationError(["A", "b"], f"shapes ({n_eq}, {N_U_FLAT}) and ({n_eq},)")
+        if not (A.flags["C_CONTIGUOUS"] and b.flags["C_CONTIGUOUS"]):
+            raise ConfigurationError(["A", "b"], "C-contiguous buffers")
+        self._rows[n_eq] = (A, b)
+        if self._layout is not None and self.rows[0].shape[0] == n_eq:
+            self._point_rows(n_eq)
+
+    def _point_rows(self, n_eq: int) -> None:
+        rows = self._rows.get(n_eq)
+        if rows is None:
+            rows = (self.A[:n_eq], self.b[:n_eq])
+        self.rows = rows
+        self.ctx[10], self.ctx[11] = rows[0].ctypes.data, rows[1].ctypes.data
+
+    def tick(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Run ``ds_tick`` on the buffers filled by the caller; ``(A, b, [B | a0])`` (buffers
+        of this object or those given to :meth:`use_rows`, valid until the next call)."""
         if self.fn(self.ctx_addr) != 0:
             raise NoSolutionFound("control-model mass matrix not positive definite", status="1")
-        return self.A[:n_eq], self.b[:n_eq], self.Bk
+        return self.rows[0], self.rows[1], self.Bk
 
     def result(self, u: np.ndarray) -> None:
         """Run ``ds_result`` for the QP's ``u``: fills ``a``, ``tau`` and ``out``."""

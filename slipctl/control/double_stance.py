@@ -300,6 +300,7 @@ class DoubleStanceController:
         self._fused: _dsk.FlatTick | None = None
         self._qp_kw = {"contact_map": self._contact_map}
         self._fused_layouts: dict = {}
+        self._nq = int(model.nq)
         self._last_eval: tuple | None = None  # (q, v, cops, flat sides) of the last tick
 
     def __getstate__(self) -> dict:
@@ -720,6 +721,11 @@ class DoubleStanceController:
         res, status, w = self._share(
             A, b, contacts, sharing_weights, normal_force_min, normal_force_max, loaded, False
         )
+        n_eq = A.shape[0]
+        if n_eq not in fused._rows:  # later ticks write their rows into the QP's own inputs
+            kern = getattr(self._qps(n_eq)[0], "_kern", None)
+            if kern is not None and kern.A.shape == A.shape:
+                fused.use_rows(n_eq, kern.A, kern.b)
         fused.result(res.u)
         a = fused.a.copy()
         out = fused.out.copy()
@@ -784,7 +790,7 @@ class DoubleStanceController:
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
         for Jc, j in zip(fused.Jc, self._hip_joints, strict=True):
             Jc[...] = pin.jacobianSubtreeCenterOfMass(model, data, j)
-        A, b, Bk = fused.tick(n_eq)
+        A, b, Bk = fused.tick()
         tg = fused.targets.copy()
         self._last_eval = (q, vc.copy(), fused.geo[8:12].copy(), flat_sides)
         return A, b, Bk, TorsoTargets(tg[0], tg[1], tg[2], tg[3], tg[4])
@@ -935,7 +941,7 @@ class DoubleStanceController:
             ParameterError: malformed inputs.
             NoSolutionFound: no torques satisfy the constraints (even relaxed).
         """
-        q = fast_vector("q", q, self.control_model.model.nq, "m, rad")
+        q = fast_vector("q", q, self._nq, "m, rad")
         v = fast_vector("v", v, self.nv, "m/s, rad/s")
         flat = self.foot_model == "flat"
         if flat and self.use_kernel:

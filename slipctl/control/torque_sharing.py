@@ -505,6 +505,7 @@ class _KernelState:
         self.version: tuple | None = None  # (W, mu) versions copied in
         self.warm: object = None  # the qp._warm_set the work/side buffers hold
         self.labels: dict[bytes, tuple[str, ...]] = {}
+        self.S_src: object = None  # the contact map last copied into S
 
 
 _PROXQP: list = []  # proxsuite's proxqp module, imported at the first proxsuite solve
@@ -908,11 +909,13 @@ class TorqueSharingQP:
                 self.use_kernel = False
                 return None
             k = self._kern = _KernelState(self, fn)
-        if self.n_eq_user:
+        if self.n_eq_user and A is not k.A:  # (a caller may have written the rows in place)
             k.A[...] = A
+        if self.n_eq_user and b is not k.b:
             k.b[...] = b
-        if self.n_contacts:
+        if self.n_contacts and (S is not k.S_src or S.flags.writeable):
             k.S[...] = S
+            k.S_src = S  # a read-only map given again need not be copied again
         if k.version != self._wmu_version:
             k.W[...] = self._W
             k.Wi[...] = self._W_inv

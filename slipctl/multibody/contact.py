@@ -66,6 +66,12 @@ import numpy as np
 from .._validate import require_choice, require_positive, require_range
 
 _NAN2 = (math.nan, math.nan)
+#: Sphere names -> per sphere 0 (``*heel``), 1 (``*metatarsal``) or 2 (other), cached.
+_PAD_KINDS: dict[tuple[str, ...], tuple[int, ...]] = {}
+
+
+def _pad_kind(name: str) -> int:
+    return 0 if name.endswith("heel") else 1 if name.endswith("metatarsal") else 2
 
 #: Friction laws of :class:`ContactParameters`.
 FRICTION_MODELS = ("bristle", "coulomb")
@@ -369,16 +375,20 @@ class FootContact:
         snap = self._snap
         if type(snap) is SphereBuffer:
             fz, names = snap.fz(), snap.names
-            pairs = ((names[i], fz[i]) for i in self._idx)
-        else:
-            pairs = ((sp.name, sp.normal_force) for sp in self.spheres)
+            kinds = _PAD_KINDS.get(names)
+            if kinds is None:
+                kinds = _PAD_KINDS[names] = tuple(_pad_kind(n) for n in names)
+            loaded = [False, False, False]  # heel, metatarsal, other
+            for i in self._idx:
+                if fz[i] > 0.0:
+                    loaded[kinds[i]] = True
+            return loaded[0], loaded[1]
         heel = meta = False
-        for name, f in pairs:
-            if f > 0.0:
-                if name.endswith("heel"):
-                    heel = True
-                elif name.endswith("metatarsal"):
-                    meta = True
+        for sp in self.spheres:
+            if sp.normal_force > 0.0:
+                kind = _pad_kind(sp.name)
+                heel = heel or kind == 0
+                meta = meta or kind == 1
         return heel, meta
 
     @property
