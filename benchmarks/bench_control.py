@@ -175,10 +175,13 @@ def benchmarks(quick: bool) -> list[Entry]:
     (q1, v1, ref1), (q2, v2, ref2) = _states(human)
     c1 = sim.contacts(q1, v1)
     sw = np.array([5.0, -3.0, 0.5])
+    from slipctl.control._stance_kernel import load_kernel
+
+    kern = "compiled tick" if load_kernel() is not None else "numpy tick (no compiler)"
     note = (
-        "goal median <= 100 us incl. everything (~30 x aba on the reference box, ~17 x aba "
-        "on the 2-core box where aba is ~5.7 us); session 2: 174 -> 130 us pin, 186 -> 143 "
-        "us flat (30 -> 23 x aba, interleaved same-process A/B), so met as a ratio, not in us"
+        f"goal median <= 100 us incl. everything (~30 x aba on the reference box, ~17 x aba "
+        f"on the 2-core box where aba is ~5.8 us); {kern} (slipctl.control._stance_kernel); "
+        "session 3: 135 -> 61 us pin, 147 -> 68 us flat"
     )
     for foot in ("flat", "pin"):
         ctrl = StanceController(human, "left", gains=gains, foot_model=foot)
@@ -189,7 +192,11 @@ def benchmarks(quick: bool) -> list[Entry]:
         out += _entries(f"single-stance tick, {foot} foot", tick, n, aba, note)
     out += _wbc_entries(aba, quick)
     c2 = sim.contacts(q2, v2)
-    ds_note = "goal median <= 100 us incl. the torque-sharing QP (~30 x aba on the reference box)"
+    ds_note = (
+        "goal median <= 100 us incl. the torque-sharing QP (~30 x aba on the reference box); "
+        "flat-foot tick compiled (slipctl.control._double_stance_kernel); session 3: "
+        "275 -> ~110 us"
+    )
     for sharing, kernel in (("proportional", True), ("min_effort", True), ("proportional", False)):
         ctrl = DoubleStanceController(human, sharing, gains=gains, foot_model="flat")
         first = ctrl.compute(0.0, q2, v2, ref2, c2)  # builds the QP of this contact layout
