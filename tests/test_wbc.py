@@ -166,6 +166,7 @@ def test_diagonal_cost_path_equals_matrix_path(human, monkeypatch):
     idx = (leg.hip, leg.knee, leg.ankle)
     cps = (ContactPoint("left_heel"), ContactPoint("left_metatarsal", tangential=False))
     fast, general = WholeBodyController(human), WholeBodyController(human)
+    fast.use_kernel = False  # the numpy diagonal path (the compiled one: the test below)
     q0 = human.standing_configuration(knee_flexion=0.3, height_above_ground=-0.002)
     for _ in range(5):
         q = q0 + 0.01 * rng.standard_normal(human.nq)
@@ -180,3 +181,55 @@ def test_diagonal_cost_path_equals_matrix_path(human, monkeypatch):
         assert a.iterations == b.iterations and a.status == b.status
         for name in a.contact_forces:
             assert np.array_equal(a.contact_forces[name], b.contact_forces[name])
+
+
+@pytest.mark.parametrize("lock_midfoot", [True, False])
+def test_compiled_assembly_equals_numpy_assembly(human, lock_midfoot):
+    """The compiled QP assembly (slipctl.control._wbc_kernel) writes the same QP as the numpy
+    path — H, g, A, b, C, bounds and the torque map to 1e-12 relative — at random states with
+    rolling and normal-only points, anchors, a torque-rate bound, posture and joint tasks; and
+    both controllers then give the same torques to the QP tolerance."""
+    from slipctl.control import _wbc_kernel
+    from slipctl.control.wbc import WbcParameters
+
+    if _wbc_kernel.load_kernel() is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(11)
+    params = WbcParameters(lock_midfoot=lock_midfoot, contact_kp=50.0, torque_rate_limit=2e4)
+    fast, slow = WholeBodyController(human, params), WholeBodyController(human, params)
+    slow.use_kernel = False
+    leg = human.leg_v("right")
+    idx = (leg.hip, leg.knee, leg.ankle)
+    q0 = human.standing_configuration(knee_flexion=0.3, height_above_ground=-0.002)
+    sets = (
+        (ContactPoint("left_heel", fz_max=900.0, anchor=np.array([0.01, np.nan])),),
+        (
+            ContactPoint("left_heel", anchor=np.array([-0.02, 0.05])),
+            ContactPoint("left_metatarsal", fz_max=300.0, tangential=False),
+            ContactPoint("right_heel", fz_max=0.0),
+        ),
+    )
+    compiled = solved = 0
+    for i in range(12):
+        q = q0 + 0.01 * rng.standard_normal(human.nq)
+        v = 0.1 * rng.standard_normal(human.nv)
+        task = JointTask(idx, q[list(idx)] + 0.05, np.zeros(3), rng.standard_normal(3), 400, 40, 3)
+        ref = WbcReference(
+            0.3 * rng.standard_normal(3),
+            sets[i % 2],
+            posture=q0 if i % 3 else None,
+            joint_tasks=(task,) if i % 4 else (),
+        )
+        if fast._tau_prev is not None:  # the same rate bound (the QPs differ at 1e-8)
+            slow._tau_prev = fast._tau_prev.copy()
+        a, b = fast.compute(q, v, ref), slow.compute(q, v, ref)
+        key = tuple([(c.name, c.tangential) for c in ref.contacts])
+        la, lb = fast._layouts[key], slow._layouts[key]
+        compiled += la.k_ctx is not None
+        for name in ("H", "g", "A", "b", "C", "lo", "hi", "T"):
+            x, y = getattr(la, name), getattr(lb, name)
+            assert np.abs(x - y).max() <= 1e-12 * (1.0 + np.abs(y).max()), name
+        if a.status == b.status == "PROXQP_SOLVED":  # (a random state may be borderline)
+            np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-5)
+            solved += 1
+    assert compiled == 12 and solved >= 6

@@ -40,6 +40,8 @@ import pinocchio as pin
 
 from .._validate import require_array, require_positive
 from ..errors import NoSolutionFound, ParameterError
+from ._wbc_kernel import WbcKernel as _WbcKernel
+from ._wbc_kernel import load_kernel as _load_wbc_kernel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Stand-in for an absent bound (forces [N] / torques [N·m] never come near it).
@@ -309,6 +311,18 @@ class WholeBodyController:
         self._task_idx: dict[tuple[int, ...], tuple[np.ndarray, tuple]] = {}
         self._diag_cache: dict[tuple, np.ndarray] = {}
         self._proxqp = None
+        #: Use the compiled QP assembly (:mod:`slipctl.control._wbc_kernel`) when it can be
+        #: loaded; set False to force the numpy path.
+        self.use_kernel = True
+        self._kern: _WbcKernel | None = None
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled assembly behind (raw pointers into this
+        controller's buffers and Pinocchio data); the copy builds its own."""
+        state = self.__dict__.copy()
+        state["_kern"] = None
+        state["_layouts"] = {}
+        return state
 
     def reset(self) -> None:
         """Forget the previous torque (rate limit) and warm starts."""
@@ -379,172 +393,28 @@ class WholeBodyController:
         Raises:
             NoSolutionFound: The QP failed (status not solved) or returned non-finite values.
         """
-        model, data, nv, p = self.model, self.data, self.nv, self.params
-        w = p.weights
+        model, data, nv = self.model, self.data, self.nv
         # M (upper triangle), nle, joint Jacobians, placements, and the joint accelerations
         # with a = 0 (so the classical frame accelerations below are the drifts J̇v).
         pin.computeAllTerms(model, data, q, v)
-        M = data.M.copy()
-        Mf = M.reshape(-1)
-        Mf[self._tril_flat] = Mf[self._triu_flat]
-        h = data.nle.copy()
-
         contacts = ref.contacts
         key = tuple([(c.name, c.tangential) for c in contacts])
         lay = self._layout(key, contacts)
-        n, nf = lay.n, lay.nf
+        n = lay.n
         act = self._act
-        # --- contact rows (written straight into the equality block A[r_contact:, :nv]) --------
-        Jc = lay.Jc
-        neg_kd, kp_c = -p.contact_kd, p.contact_kp
-        drift_c: list[float] = []
-        rhs_c: list[float] = []
-        r = 0
-        for k, c in enumerate(contacts):
-            fid = lay.fids[k]
-            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
-            dx, _, dz = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear.tolist()
-            vel6 = J6 @ v
-            anchored = kp_c > 0 and c.anchor is not None
-            pos = data.oMf[fid].translation if anchored else None
-            if c.tangential:
-                Jx = Jc[r]  # body point at the sphere bottom: rolling, J_x − R J_ωy
-                np.subtract(J6[0], lay.radii[k] * J6[4], out=Jx)
-                drift_c.append(dx)
-                rhs = neg_kd * float(Jx @ v)
-                if anchored and c.anchor[0] == c.anchor[0]:
-                    rhs -= kp_c * (pos[0] - c.anchor[0])
-                rhs_c.append(rhs)
-                r += 1
-            Jc[r] = J6[2]
-            drift_c.append(dz)
-            rhs = neg_kd * float(vel6[2])
-            if anchored and c.anchor[1] == c.anchor[1]:
-                rhs -= kp_c * (pos[2] - c.anchor[1])
-            rhs_c.append(rhs)
-            r += 1
-        # torque rows: tau = T x + t0 on the actuated joints
-        T = lay.T
-        np.take(M, act, axis=0, out=T[:, :nv])
-        np.negative(Jc[:, act].T, out=T[:, nv:])
-        t0 = h[act]
-        # --- cost (each entry receives its terms in the same order on both paths) ----------
-        ql, vl = q.tolist(), v.tolist()
-        H, g = lay.H, lay.g
         torso_acc = np.asarray(ref.torso_acc, dtype=float)
-        TT = T.T @ T
-        Tt0 = T.T @ t0
-        if ref.point_tasks or ref.angle_tasks or not _simple_joint_tasks(ref.joint_tasks):
-            self._cost_general(q, v, ref, lay, torso_acc, TT, Tt0)
+        simple = not (
+            ref.point_tasks or ref.angle_tasks or not _simple_joint_tasks(ref.joint_tasks)
+        )
+        kern = self._kernel() if simple and self.use_kernel else None
+        if kern is not None:
+            T, t0 = self._assemble_kernel(kern, q, v, ref, key, lay, torso_acc, dt)
         else:
-            # Only diagonal terms before the torque regulariser: summed per entry in order
-            # (they depend on the weights and the task layout only: cached), then one
-            # addition each (x + y = y + x exactly).
-            posture = ref.posture is not None
-            dkey = (key, posture, tuple([(tuple(t.joints), t.weight) for t in ref.joint_tasks]))
-            diag = self._diag_cache.get(dkey)
-            if diag is None:
-                diag = self._diag_cache[dkey] = self._cost_diagonal(lay, ref.joint_tasks, posture)
-            wt = w.torso
-            gl = [0.0] * n
-            for i, a_t in enumerate(torso_acc[:3].tolist()):
-                gl[i] -= wt * a_t
-            for t in ref.joint_tasks:
-                ww = w.foot * t.weight
-                kp, kd = t.kp, t.kd
-                for j, a_r, p_r, v_r in zip(
-                    t.joints,
-                    np.asarray(t.acc).tolist(),
-                    np.asarray(t.pos).tolist(),
-                    np.asarray(t.vel).tolist(),
-                    strict=True,
-                ):
-                    gl[j] -= ww * (a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j]))
-            if posture:
-                pl = np.asarray(ref.posture).tolist()
-                kp, kd, wp = ref.posture_kp, ref.posture_kd, w.posture
-                for j in self._act_list:
-                    gl[j] -= wp * (kp * (pl[j] - ql[j]) - kd * vl[j])
-            np.multiply(TT, w.torque, out=H[:n, :n])
-            lay.H_flat[lay.diag_flat[:n]] += diag
-            g[:n] = gl
-            g[:n] += w.torque * Tt0
-        if nf:
-            if w.force_tracking > 0:
-                for k, c in enumerate(contacts):
-                    if c.f_meas is None:
-                        continue
-                    for j, comp in ((lay.ix_of[k], 0), (lay.iz_of[k], 1)):
-                        if j >= 0:
-                            H[nv + j, nv + j] += w.force_tracking
-                            g[nv + j] -= w.force_tracking * float(c.f_meas[comp])
-        for side_a, side_b, wa, wb in ref.load_share:
-            tot = wa + wb
-            if tot <= 0:
-                continue
-            cols, vals = [], []
-            for k, c in enumerate(contacts):
-                if c.name.startswith(side_a + "_"):
-                    cols.append(nv + lay.iz_of[k])
-                    vals.append(wb / tot)
-                elif c.name.startswith(side_b + "_"):
-                    cols.append(nv + lay.iz_of[k])
-                    vals.append(-wa / tot)
-            if cols:
-                vals_a = np.array(vals)
-                H[np.ix_(cols, cols)] += w.share * np.outer(vals_a, vals_a)
-        # --- equalities ---------------------------------------------------------------------
-        # Floating-base rows of M a + h = Sᵀτ + J_cᵀ f (no torque there); the midfoot either
-        # locked (a = 0: the rigid-foot control model) or passive (its spring-damper torque).
-        nun = lay.n_un
-        A, b = lay.A, lay.b
-        if p.lock_midfoot:  # the rows are the base's, 0..2
-            A[:nun, :nv] = M[:nun]
-            np.negative(Jc[:, :nun].T, out=A[:nun, nv:n])
-            np.subtract(0.0, h[:nun], out=b[:nun])
-        else:
-            un, mf = self._un, self._mf
-            A[:nun, :nv] = M[un]
-            np.negative(Jc[:, un].T, out=A[:nun, nv:n])
-            tau_pass = np.zeros(nun)
-            tau_pass[3:] = -self._mf_k * (q[mf] - self._mf_q0) - self._mf_d * v[mf]
-            b[:nun] = tau_pass - h[un]
-        b[lay.r_contact :] = [rc - dc for rc, dc in zip(rhs_c, drift_c, strict=True)]
-        # --- inequalities -------------------------------------------------------------------
+            T, t0 = self._assemble_numpy(q, v, ref, key, lay, torso_acc, dt)
+        self._force_terms(ref, lay)
         C, lo, hi = lay.C, lay.lo, lay.hi
+        H, g, A, b = lay.H, lay.g, lay.A, lay.b
         na = len(act)
-        C[:na, :n] = T
-        if p.torque_rate_limit is not None and self._tau_prev is not None:
-            d = p.torque_rate_limit * dt
-            tlo = np.maximum(self._neg_tau_max, self._tau_prev - d)
-            thi = np.minimum(self._tau_max, self._tau_prev + d)
-            bad = tlo > thi
-            tlo[bad] = thi[bad] = np.clip(
-                self._tau_prev[bad], -self._tau_max[bad], self._tau_max[bad]
-            )
-            tlo, thi = tlo.tolist(), thi.tolist()
-        else:
-            tlo, thi = self._neg_tau_max_list, self._tau_max_list
-        t0l = t0.tolist()
-        big = _BIG
-        lo_l = [max(a - b0, -big) for a, b0 in zip(tlo, t0l, strict=True)]
-        hi_l = [min(a - b0, big) for a, b0 in zip(thi, t0l, strict=True)]
-        for c in contacts:  # 0 <= f_z <= f_z,max (the rows' C entries are fixed)
-            lo_l.append(0.0)
-            hi_l.append(min(max(float(c.fz_max), 0.0), big))
-        lo_l += lay.lo_friction
-        hi_l += lay.hi_friction
-        # joint position limits as acceleration bounds on the actuated joints
-        kp_l, kd_l = p.limit_kp, p.limit_kd
-        for j, qlo, qhi in zip(self._act_list, self._q_lo_list, self._q_hi_list, strict=True):
-            a_lo = kp_l * (qlo - ql[j]) - kd_l * vl[j]
-            a_hi = kp_l * (qhi - ql[j]) - kd_l * vl[j]
-            if a_lo > a_hi:
-                a_lo = a_hi = 0.5 * (a_lo + a_hi)
-            lo_l.append(max(a_lo, -big))
-            hi_l.append(min(a_hi, big))
-        lo[:] = lo_l
-        hi[:] = hi_l
         # (one slack per limit row, a_j + s_j within the bounds, w_limit s_j² in the cost,
         # so a limit never makes the QP infeasible against the contacts: fixed entries)
         # --- solve --------------------------------------------------------------------------
@@ -602,6 +472,253 @@ class WholeBodyController:
             iters,
             math.sqrt(da.dot(da)),
         )
+
+    def _kernel(self) -> _WbcKernel | None:
+        """The compiled assembly (``None`` without a compiler: the numpy path runs)."""
+        kern = self._kern
+        if kern is None:
+            fn = _load_wbc_kernel()
+            if fn is None:
+                self.use_kernel = False
+                return None
+            kern = self._kern = _WbcKernel(fn, self)
+        return kern
+
+    def _assemble_kernel(self, kern, q, v, ref, key, lay, torso_acc, dt):
+        """:meth:`_assemble_numpy` through the compiled kernel (diagonal task costs only)."""
+        model, data, p = self.model, self.data, self.params
+        w = p.weights
+        contacts = ref.contacts
+        if len(contacts) > kern.max_contacts:
+            return self._assemble_numpy(q, v, ref, key, lay, torso_acc, dt)
+        ctx = lay.k_ctx
+        if ctx is None:
+            ctx = lay.k_ctx = kern.layout_ctx(lay)
+        kern.q[:] = q
+        kern.v[:] = v
+        kern.tacc[:] = torso_acc[:3]
+        kp_c = p.contact_kp
+        J6b, cacc, cpos, cinfo = kern.J6, kern.cacc, kern.cpos, kern.cinfo
+        for k, c in enumerate(contacts):
+            fid = lay.fids[k]
+            J6b[k] = pin.getFrameJacobian(model, data, fid, _LWA)
+            a_lin = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+            cacc[k] = a_lin[0], a_lin[2]
+            anchor = c.anchor
+            if kp_c > 0 and anchor is not None:
+                pos = data.oMf[fid].translation
+                cpos[k] = pos[0], pos[2]
+                cinfo[k] = anchor[0], anchor[1], c.fz_max, 1.0
+            else:
+                cinfo[k, 2:] = c.fz_max, 0.0
+        posture = ref.posture is not None
+        dkey = (key, posture, tuple([(tuple(t.joints), t.weight) for t in ref.joint_tasks]))
+        diag = self._diag_cache.get(dkey)
+        if diag is None:
+            diag = self._diag_cache[dkey] = self._cost_diagonal(lay, ref.joint_tasks, posture)
+        kern.diag[: lay.n] = diag
+        rows = []
+        for t in ref.joint_tasks:
+            ww = w.foot * t.weight
+            kp, kd = t.kp, t.kd
+            for j, a_r, p_r, v_r in zip(
+                t.joints,
+                np.asarray(t.acc).tolist(),
+                np.asarray(t.pos).tolist(),
+                np.asarray(t.vel).tolist(),
+                strict=True,
+            ):
+                rows.append((j, ww, kp, kd, a_r, p_r, v_r))
+        if len(rows) > len(kern.jt):
+            return self._assemble_numpy(q, v, ref, key, lay, torso_acc, dt)
+        if rows:
+            kern.jt[: len(rows)] = rows
+        it = kern.itab
+        it[5], it[6] = int(posture), len(rows)
+        if posture:
+            kern.posture[:] = ref.posture
+            kern.dtab[5], kern.dtab[6] = ref.posture_kp, ref.posture_kd
+        rate = p.torque_rate_limit is not None and self._tau_prev is not None
+        it[7] = int(rate)
+        if rate:
+            kern.tprev[:] = self._tau_prev
+            kern.dtab[13] = p.torque_rate_limit * dt
+        kern.fn(ctx[1])
+        return lay.T, lay.k_t0
+
+    def _assemble_numpy(self, q, v, ref, key, lay, torso_acc, dt) -> tuple[np.ndarray, np.ndarray]:
+        """The QP's state-dependent entries in numpy (after ``computeAllTerms``), except the
+        force-tracking and load-sharing cost terms (:meth:`_force_terms`); ``(T, t0)`` of
+        ``τ = T x + t0`` on the actuated joints."""
+        model, data, nv, p = self.model, self.data, self.nv, self.params
+        w = p.weights
+        M = data.M.copy()
+        Mf = M.reshape(-1)
+        Mf[self._tril_flat] = Mf[self._triu_flat]
+        h = data.nle.copy()
+
+        contacts = ref.contacts
+        n = lay.n
+        act = self._act
+        # --- contact rows (written straight into the equality block A[r_contact:, :nv]) --------
+        Jc = lay.Jc
+        neg_kd, kp_c = -p.contact_kd, p.contact_kp
+        drift_c: list[float] = []
+        rhs_c: list[float] = []
+        r = 0
+        for k, c in enumerate(contacts):
+            fid = lay.fids[k]
+            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            dx, _, dz = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear.tolist()
+            vel6 = J6 @ v
+            anchored = kp_c > 0 and c.anchor is not None
+            pos = data.oMf[fid].translation if anchored else None
+            if c.tangential:
+                Jx = Jc[r]  # body point at the sphere bottom: rolling, J_x − R J_ωy
+                np.subtract(J6[0], lay.radii[k] * J6[4], out=Jx)
+                drift_c.append(dx)
+                rhs = neg_kd * float(Jx @ v)
+                if anchored and c.anchor[0] == c.anchor[0]:
+                    rhs -= kp_c * (pos[0] - c.anchor[0])
+                rhs_c.append(rhs)
+                r += 1
+            Jc[r] = J6[2]
+            drift_c.append(dz)
+            rhs = neg_kd * float(vel6[2])
+            if anchored and c.anchor[1] == c.anchor[1]:
+                rhs -= kp_c * (pos[2] - c.anchor[1])
+            rhs_c.append(rhs)
+            r += 1
+        # torque rows: tau = T x + t0 on the actuated joints
+        T = lay.T
+        np.take(M, act, axis=0, out=T[:, :nv])
+        np.negative(Jc[:, act].T, out=T[:, nv:])
+        t0 = h[act]
+        # --- cost (each entry receives its terms in the same order on both paths) ----------
+        ql, vl = q.tolist(), v.tolist()
+        H, g = lay.H, lay.g
+        TT = T.T @ T
+        Tt0 = T.T @ t0
+        if ref.point_tasks or ref.angle_tasks or not _simple_joint_tasks(ref.joint_tasks):
+            self._cost_general(q, v, ref, lay, torso_acc, TT, Tt0)
+        else:
+            # Only diagonal terms before the torque regulariser: summed per entry in order
+            # (they depend on the weights and the task layout only: cached), then one
+            # addition each (x + y = y + x exactly).
+            posture = ref.posture is not None
+            dkey = (key, posture, tuple([(tuple(t.joints), t.weight) for t in ref.joint_tasks]))
+            diag = self._diag_cache.get(dkey)
+            if diag is None:
+                diag = self._diag_cache[dkey] = self._cost_diagonal(lay, ref.joint_tasks, posture)
+            wt = w.torso
+            gl = [0.0] * n
+            for i, a_t in enumerate(torso_acc[:3].tolist()):
+                gl[i] -= wt * a_t
+            for t in ref.joint_tasks:
+                ww = w.foot * t.weight
+                kp, kd = t.kp, t.kd
+                for j, a_r, p_r, v_r in zip(
+                    t.joints,
+                    np.asarray(t.acc).tolist(),
+                    np.asarray(t.pos).tolist(),
+                    np.asarray(t.vel).tolist(),
+                    strict=True,
+                ):
+                    gl[j] -= ww * (a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j]))
+            if posture:
+                pl = np.asarray(ref.posture).tolist()
+                kp, kd, wp = ref.posture_kp, ref.posture_kd, w.posture
+                for j in self._act_list:
+                    gl[j] -= wp * (kp * (pl[j] - ql[j]) - kd * vl[j])
+            np.multiply(TT, w.torque, out=H[:n, :n])
+            lay.H_flat[lay.diag_flat[:n]] += diag
+            g[:n] = gl
+            g[:n] += w.torque * Tt0
+        # --- equalities ---------------------------------------------------------------------
+        # Floating-base rows of M a + h = Sᵀτ + J_cᵀ f (no torque there); the midfoot either
+        # locked (a = 0: the rigid-foot control model) or passive (its spring-damper torque).
+        nun = lay.n_un
+        A, b = lay.A, lay.b
+        if p.lock_midfoot:  # the rows are the base's, 0..2
+            A[:nun, :nv] = M[:nun]
+            np.negative(Jc[:, :nun].T, out=A[:nun, nv:n])
+            np.subtract(0.0, h[:nun], out=b[:nun])
+        else:
+            un, mf = self._un, self._mf
+            A[:nun, :nv] = M[un]
+            np.negative(Jc[:, un].T, out=A[:nun, nv:n])
+            tau_pass = np.zeros(nun)
+            tau_pass[3:] = -self._mf_k * (q[mf] - self._mf_q0) - self._mf_d * v[mf]
+            b[:nun] = tau_pass - h[un]
+        b[lay.r_contact :] = [rc - dc for rc, dc in zip(rhs_c, drift_c, strict=True)]
+        # --- inequalities -------------------------------------------------------------------
+        C, lo, hi = lay.C, lay.lo, lay.hi
+        na = len(act)
+        C[:na, :n] = T
+        if p.torque_rate_limit is not None and self._tau_prev is not None:
+            d = p.torque_rate_limit * dt
+            tlo = np.maximum(self._neg_tau_max, self._tau_prev - d)
+            thi = np.minimum(self._tau_max, self._tau_prev + d)
+            bad = tlo > thi
+            tlo[bad] = thi[bad] = np.clip(
+                self._tau_prev[bad], -self._tau_max[bad], self._tau_max[bad]
+            )
+            tlo, thi = tlo.tolist(), thi.tolist()
+        else:
+            tlo, thi = self._neg_tau_max_list, self._tau_max_list
+        t0l = t0.tolist()
+        big = _BIG
+        lo_l = [max(a - b0, -big) for a, b0 in zip(tlo, t0l, strict=True)]
+        hi_l = [min(a - b0, big) for a, b0 in zip(thi, t0l, strict=True)]
+        for c in contacts:  # 0 <= f_z <= f_z,max (the rows' C entries are fixed)
+            lo_l.append(0.0)
+            hi_l.append(min(max(float(c.fz_max), 0.0), big))
+        lo_l += lay.lo_friction
+        hi_l += lay.hi_friction
+        # joint position limits as acceleration bounds on the actuated joints
+        kp_l, kd_l = p.limit_kp, p.limit_kd
+        for j, qlo, qhi in zip(self._act_list, self._q_lo_list, self._q_hi_list, strict=True):
+            a_lo = kp_l * (qlo - ql[j]) - kd_l * vl[j]
+            a_hi = kp_l * (qhi - ql[j]) - kd_l * vl[j]
+            if a_lo > a_hi:
+                a_lo = a_hi = 0.5 * (a_lo + a_hi)
+            lo_l.append(max(a_lo, -big))
+            hi_l.append(min(a_hi, big))
+        lo[:] = lo_l
+        hi[:] = hi_l
+        return T, t0
+
+    def _force_terms(self, ref, lay) -> None:
+        """Force-tracking and load-sharing terms of the cost (added to ``lay.H``, ``lay.g``
+        after the rest of the cost)."""
+        nv, w = self.nv, self.params.weights
+        H, g = lay.H, lay.g
+        contacts = ref.contacts
+        nf = lay.nf
+        if nf:
+            if w.force_tracking > 0:
+                for k, c in enumerate(contacts):
+                    if c.f_meas is None:
+                        continue
+                    for j, comp in ((lay.ix_of[k], 0), (lay.iz_of[k], 1)):
+                        if j >= 0:
+                            H[nv + j, nv + j] += w.force_tracking
+                            g[nv + j] -= w.force_tracking * float(c.f_meas[comp])
+        for side_a, side_b, wa, wb in ref.load_share:
+            tot = wa + wb
+            if tot <= 0:
+                continue
+            cols, vals = [], []
+            for k, c in enumerate(contacts):
+                if c.name.startswith(side_a + "_"):
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(wb / tot)
+                elif c.name.startswith(side_b + "_"):
+                    cols.append(nv + lay.iz_of[k])
+                    vals.append(-wa / tot)
+            if cols:
+                vals_a = np.array(vals)
+                H[np.ix_(cols, cols)] += w.share * np.outer(vals_a, vals_a)
 
     def _cost_diagonal(self, lay: _QpLayout, joint_tasks, posture: bool) -> np.ndarray:
         """Diagonal cost terms before the torque regulariser, each entry summed in the order
@@ -790,6 +907,7 @@ class _QpLayout:
         self.lo_friction, self.hi_friction = [0.0] * n_fric, [_BIG] * n_fric
         C[r : r + na, act] = np.eye(na)
         C[r : r + na, n:] = np.eye(na)
+        self.k_ctx: tuple | None = None  # the compiled assembly's address table (lazily)
 
 
 def check_reference(ref: WbcReference) -> WbcReference:
