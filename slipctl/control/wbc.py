@@ -342,6 +342,8 @@ class WholeBodyController:
             from .._proxsuite import proxqp as _proxqp
 
             self._proxqp = _proxqp()
+            out = self._proxqp.QPSolverOutput
+            self._status_ok = (out.PROXQP_SOLVED, out.PROXQP_MAX_ITER_REACHED)
         return self._proxqp
 
     def _qp(self, key: tuple, n: int, n_eq: int, n_in: int):
@@ -814,9 +816,8 @@ class WholeBodyController:
         info = res.info
         status = info.status
         x = np.array(res.x, dtype=float)
-        ok = status == proxqp.QPSolverOutput.PROXQP_SOLVED or (
-            status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED and info.pri_res < 1e-4
-        )
+        solved, max_iter = self._status_ok
+        ok = status == solved or (status == max_iter and info.pri_res < 1e-4)
         if not ok or not math.isfinite(x.sum()):
             self._qp_ready.discard(key)
             return None, status, int(info.iter)
@@ -918,4 +919,16 @@ def check_reference(ref: WbcReference) -> WbcReference:
 
 def _simple_joint_tasks(joint_tasks) -> bool:
     """True if no joint task repeats a joint (the per-entry cost path sums in order)."""
+    if not joint_tasks:
+        return True
+    if len(joint_tasks) == 1 and type(joint_tasks[0].joints) is tuple:
+        j = joint_tasks[0].joints
+        hit = _SIMPLE_JOINTS.get(j)
+        if hit is None:
+            hit = _SIMPLE_JOINTS[j] = len(set(j)) == len(j)
+        return hit
     return all(len(set(t.joints)) == len(t.joints) for t in joint_tasks)
+
+
+#: Joint tuple -> no repeated joint (the common single joint task, cached).
+_SIMPLE_JOINTS: dict = {}
