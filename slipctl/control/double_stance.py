@@ -685,8 +685,15 @@ class DoubleStanceController:
         weights = [[wl, wr], [wl, wr], [wl, wr]]
         status = "cop_fallback" if fallback else "ok"
         qp, qp_relaxed, qp_fallback = self._qps(A.shape[0])
+        res = None
+        rows = qp.kernel_rows()
+        if rows is not None and A is rows[0] and b is rows[1]:
+            kw = qp_kwargs(qp)  # (limits handed over when they change)
+            if kw["contact_map"] is qp._kern.S_src:
+                res = qp.solve_prepared(weights)  # rows written in place by the compiled tick
         try:
-            res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
+            if res is None:
+                res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
         except NoSolutionFound:
             if qp_fallback is None:
                 raise
@@ -723,9 +730,9 @@ class DoubleStanceController:
         )
         n_eq = A.shape[0]
         if n_eq not in fused._rows:  # later ticks write their rows into the QP's own inputs
-            kern = getattr(self._qps(n_eq)[0], "_kern", None)
-            if kern is not None and kern.A.shape == A.shape:
-                fused.use_rows(n_eq, kern.A, kern.b)
+            rows = self._qps(n_eq)[0].kernel_rows()
+            if rows is not None and rows[0].shape == A.shape:
+                fused.use_rows(n_eq, *rows)
         fused.result(res.u)
         a = fused.a.copy()
         out = fused.out.copy()

@@ -898,6 +898,31 @@ class TorqueSharingQP:
             x, status, iters, solver = self._proxsuite(pb)
         return self._result(x, status, solver, iters, A, b, S, H, g)
 
+    def solve_prepared(self, sharing_weights=None) -> TorqueSharingResult | None:
+        """:meth:`solve` for a caller that wrote this tick's ``A_eq``, ``b_eq`` straight into
+        :meth:`kernel_rows` and passes the same read-only ``contact_map`` as at the previous
+        solve (the double-stance tick): the compiled path only, without re-validating the
+        arrays. Returns ``None`` when that path is not available or did not certify an optimum
+        — then call :meth:`solve` with the same rows (nothing was consumed)."""
+        k = self._kern
+        if (
+            k is None
+            or not (self.use_kernel and self.fast_path and self.relaxation == "none")
+            or (self.n_contacts and k.S_src is None)
+        ):
+            return None
+        if self.pairs:
+            self._fill_share_rows(sharing_weights)
+        return self._kernel_solve(k.A, k.b, k.S_src)
+
+    def kernel_rows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(A_eq, b_eq)`` buffers the compiled solve reads, ``(n_equalities, n)`` and
+        ``(n_equalities,)`` (``None`` before the first solve or without a compiler)."""
+        k = self._kern
+        if k is None or not self.n_eq_user:
+            return None
+        return k.A, k.b
+
     def _kernel_solve(self, A, b, S) -> TorqueSharingResult | None:
         """The compiled hot path (:data:`_KERNEL_SOURCE`); ``None`` when the kernel is not
         available or did not certify an optimum (the numpy path then decides, from the same

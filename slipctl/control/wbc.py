@@ -804,7 +804,7 @@ class WholeBodyController:
 
     def _solve(self, key, H, g, A, b, C, lo, hi):
         """Solve one QP (warm-started per contact set); ``(x | None, status, iterations)``."""
-        proxqp = self._proxqp_module()
+        self._proxqp_module()  # (loads proxsuite and its status members)
         qp = self._qp(key, H.shape[0], A.shape[0], C.shape[0])
         if key not in self._qp_ready:
             qp.init(H, g, A, b, C, lo, hi)
