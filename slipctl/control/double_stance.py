@@ -471,7 +471,8 @@ class DoubleStanceController:
         if self._last_eval is not None:
             q, v, cops, flat_sides = self._last_eval
             if isinstance(cops, np.ndarray):  # a compiled tick's reference points
-                cops = {"left": cops[0:2], "right": cops[2:4]}
+                cops = {"left": cops[0:2].copy(), "right": cops[2:4].copy()}
+                v = v.copy()
             self._last_terms = self.control_model.evaluate(q, v, cops, flat=flat_sides)
             self._last_eval = None
         return self._last_terms
@@ -798,9 +799,9 @@ class DoubleStanceController:
         for Jc, j in zip(fused.Jc, self._hip_joints, strict=True):
             Jc[...] = pin.jacobianSubtreeCenterOfMass(model, data, j)
         A, b, Bk = fused.tick()
-        tg = fused.targets.copy()
-        self._last_eval = (q, vc.copy(), fused.geo[8:12].copy(), flat_sides)
-        return A, b, Bk, TorsoTargets(tg[0], tg[1], tg[2], tg[3], tg[4])
+        # (the kernel's buffers: last_terms reads them before the next tick overwrites both)
+        self._last_eval = (q, vc, fused.geo[8:12], flat_sides)
+        return A, b, Bk, TorsoTargets._make(fused.targets.copy())  # (its five rows)
 
     def pad_points(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Side -> ``(2, 2)`` world ``(x, z)`` of the heel and metatarsal pads' lowest points

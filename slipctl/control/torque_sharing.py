@@ -506,6 +506,8 @@ class _KernelState:
         self.warm: object = None  # the qp._warm_set the work/side buffers hold
         self.labels: dict[bytes, tuple[str, ...]] = {}
         self.S_src: object = None  # the contact map last copied into S
+        self.warm_key: tuple | None = None  # bytes of the working set behind warm_built
+        self.warm_built: object = None  # the qp._warm_set tuple last built from the kernel
 
 
 _PROXQP: list = []  # proxsuite's proxqp module, imported at the first proxsuite solve
@@ -965,7 +967,11 @@ class TorqueSharingQP:
             solver = "kkt"  # the equality-constrained optimum was feasible
         else:
             solver = "active-set"
-            self._warm_set = (k.work[:nw].astype(int), k.side[: self.n_in].astype(bool))
+            # the working set as a tuple of arrays, rebuilt only when the kernel changed it
+            wkey = (k.work[:nw].tobytes(), k.side[: self.n_in].tobytes())
+            if self._warm_set is not k.warm_built or wkey != k.warm_key:
+                self._warm_set = (k.work[:nw].astype(int), k.side[: self.n_in].astype(bool))
+                k.warm_key, k.warm_built = wkey, self._warm_set
             k.warm = self._warm_set
         key = k.active.tobytes()
         active = k.labels.get(key)
