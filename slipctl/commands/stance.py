@@ -26,7 +26,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -44,6 +44,24 @@ SWING_POSTURE = (0.35, 1.0, 0.3)
 #: ``M_ss`` the swing leg's block of the joint-space inertia (critically damped per joint
 #: inertia, so a light foot does not make the explicit step unstable).
 SWING_OMEGA = 15.0
+#: Double stance: PD gains ``(k_p [1/s²], k_d [1/s])`` of the roll task of each foot that rolls
+#: on one pad (critically damped, 10 rad/s), and the QP weight of its roll-acceleration error
+#: (per (rad/s²)², against the torques' ``1/τ_max²``; see
+#: :class:`~slipctl.control.double_stance.DoubleStanceController`).
+ROLL_GAINS = (100.0, 20.0)
+ROLL_WEIGHT = 1e-4
+#: Double stance: damping ``K_d`` [1/s] of the contact rows (``J a + J̇ v = −K_d J v``): a
+#: foot that lands flat with some roll rate, or a pad that drifts, is brought to rest.
+CONTACT_DAMPING = 20.0
+#: Double stance: passes of "initial state -> control-model loads at the first tick -> foot
+#: penetrations for those loads" (:func:`run_tracking`).
+LOAD_ITERATIONS = 2
+#: Double stance: a pad that touches the ground while its foot rolls on the other pad joins
+#: the support (the foot becomes flat in the control model) once it carries this load [N].
+PAD_LOAD_THRESHOLD = 100.0
+#: Duration of the leading foot's roll from its heel down to flat, in units of
+#: ``|θ_flat − θ_0| / |θ̇_0|`` (the time it would take at its initial roll rate) [-].
+LANDING_TIME_FACTOR = 3.0
 #: Apex ``(d, y, ẋ)`` [m, m, m/s] and swing angle [rad] of each preset's periodic gait, as
 #: found by ``planners.limit_cycle.find_limit_cycle(params, speed, free="swing_angle")`` at
 #: commit 3b292a8; used by ``--quick`` to skip the (slow) search.
@@ -88,7 +106,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--foot-model",
         default="flat",
         choices=("flat", "pin"),
-        help="single-stance control-model foot [default: flat; pin = the paper's]",
+        help="control-model foot [default: flat; pin = the paper's]",
     )
     p.add_argument("--dt", type=float, default=2e-4, help="simulator step [s] [default: 2e-4]")
     p.add_argument(
@@ -216,7 +234,12 @@ def _contact_at_touchdown(tr: Any, t_td: float, leg: int) -> float:
 
 
 def initial_state(
-    robot: Any, tr: Any, phase: str, win: dict[str, Any]
+    robot: Any,
+    tr: Any,
+    phase: str,
+    win: dict[str, Any],
+    loads: dict[str, float] | None = None,
+    posture: tuple[float, float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """``(q0, v0, t0)``: IK state on the SLIP at (or just after) the start of the phase.
 
@@ -225,10 +248,19 @@ def initial_state(
     at :data:`SWING_POSTURE`. Double stance: the trailing foot flat at its touchdown point
     (or pitched onto its metatarsal pad if out of reach), the leading foot on its heel at
     its touchdown point, toes up; if no posture is reachable at the touchdown instant the
-    start moves later in 5 % steps of the phase.
+    start moves later in 5 % steps of the phase (:func:`double_stance_posture`, unless
+    ``posture`` is given; on the Winter human, 50 %: the SLIP's step is long for legs whose
+    hip is 0.32 m below the HAT COM). A foot on one pad is pressed into
+    the ground by the depth at which that pad alone carries its load, and rolls on it at the
+    minimum-norm joint rates (:func:`_rolling_leg_rates`). ``loads`` (side -> vertical load
+    [N]) replaces the SLIP's leg-force shares in the double stance (e.g. the control model's
+    prediction, see :func:`run_tracking`).
     """
-    from ..multibody.ik import FootPlacement, flat_foot_penetration, state_from_slip
+    import pinocchio as pin
 
+    from ..multibody.ik import FootPlacement, flat_foot_penetration, pad_radii, state_from_slip
+
+    radii = pad_radii(robot)
     weight = float(getattr(robot, "weight", 9.81 * 80.0))
     t_s, t_e = win["t_start"], win["t_end"]
     if phase == "single":
@@ -243,32 +275,230 @@ def initial_state(
             {"right": SWING_POSTURE},
         )
         return res.q, res.v, t_s
+    if posture is None:
+        posture = double_stance_posture(robot, tr, win)
+    frac, trail_pitch, lead_pitch = posture
     x_lead = _contact_at_touchdown(tr, win["t_td_lead"], win["lead"])
     x_trail = _contact_at_touchdown(tr, win["t_td_trail"], win["trail"])
-    last: SlipctlError | None = None
-    for frac in np.arange(0.0, 0.55, 0.05):
-        t0 = t_s + frac * (t_e - t_s) + 1e-9
-        s = tr.sample(t0)
+    t0 = t_s + frac * (t_e - t_s) + 1e-9
+    s = tr.sample(t0)
+    if loads is not None:
+        load_l, load_r = loads["left"], loads["right"]
+    else:
         fy = np.maximum(s.leg_forces[:, 1], 0.0)
         share = fy / fy.sum() if fy.sum() > 0 else np.array([0.5, 0.5])
         total = weight * max(0.1, 1.0 + s.acc[1] / 9.81)
-        pen_l = flat_foot_penetration(total * share[win["trail"]], robot)
-        pen_r = flat_foot_penetration(total * share[win["lead"]], robot)
+        load_l, load_r = total * share[win["trail"]], total * share[win["lead"]]
+    if trail_pitch == 0.0:
+        trail = FootPlacement("left", x_trail, height=-flat_foot_penetration(load_l, robot))
+    else:  # on the metatarsal pad alone: that pad carries the load
+        pen = _pad_penetration(load_l, radii["metatarsal"])
+        trail = FootPlacement(
+            "left", x_trail + 0.16, height=-pen, pad="metatarsal", pitch=trail_pitch
+        )
+    if lead_pitch == 0.0:
+        pen = flat_foot_penetration(load_r, robot)
+    else:  # on the heel pad alone
+        pen = _pad_penetration(load_r, radii["heel"])
+    lead = FootPlacement("right", x_lead, height=-pen, pitch=lead_pitch)
+    res = state_from_slip(robot, s.pos, s.vel, [trail, lead])
+    # Joint rates: the IK's keep each placed pad centre still and the feet from rolling, which
+    # near a straight knee takes up to 18 rad/s; a foot on one pad rolls instead
+    # (minimum-norm rates, pad bottom point still).
+    v = res.v.copy()
+    data = robot.model.createData()
+    pin.computeJointJacobians(robot.model, data, res.q)
+    pin.framesForwardKinematics(robot.model, data, res.q)
+    for side in ("left", "right"):
+        _rolling_leg_rates(robot, data, v, side, _loaded_pad(robot, res.q, side))
+    return res.q, v, t0
+
+
+def double_stance_posture(
+    robot: Any, tr: Any, win: dict[str, Any], loads: dict[str, float] | None = None
+) -> tuple[float, float, float]:
+    """``(fraction of the phase, trailing-foot pitch, leading-foot pitch)`` [-, rad, rad] of the
+    first reachable double-stance start (:func:`initial_state`): fractions 0, 0.05, ... 0.5,
+    the trailing foot flat or on its metatarsal pad at 0.2 / 0.35 / 0.5 rad, the leading foot
+    flat or on its heel at −0.1 / −0.2 rad.
+
+    Raises:
+        ConfigurationError: no posture reachable up to half of the phase.
+    """
+    last: SlipctlError | None = None
+    for frac in np.arange(0.0, 0.55, 0.05):
         for trail_pitch in (0.0, 0.2, 0.35, 0.5):
             for lead_pitch in (0.0, -0.1, -0.2):
-                if trail_pitch == 0.0:
-                    trail = FootPlacement("left", x_trail, height=-pen_l)
-                else:
-                    trail = FootPlacement(
-                        "left", x_trail + 0.16, height=-pen_l, pad="metatarsal", pitch=trail_pitch
-                    )
-                lead = FootPlacement("right", x_lead, height=-pen_r, pitch=lead_pitch)
+                posture = (float(frac), trail_pitch, lead_pitch)
                 try:
-                    res = state_from_slip(robot, s.pos, s.vel, [trail, lead])
-                    return res.q, res.v, t0
+                    initial_state(robot, tr, "double", win, loads=loads, posture=posture)
                 except SlipctlError as exc:  # out of reach: try another posture / later
                     last = exc
+                    continue
+                return posture
     raise ConfigurationError(["phase"], f"no reachable double-stance posture on the SLIP ({last})")
+
+
+def _pad_penetration(load: float, radius: float, stiffness: float = 2.0e8) -> float:
+    """Penetration [m] of one pad sphere carrying ``load`` [N] alone (the volumetric law of
+    :mod:`slipctl.multibody.contact`, static), by bisection."""
+    from ..multibody.contact import cap_volume
+
+    lo, hi = 0.0, 2.0 * radius
+    if load <= 0.0:
+        return 0.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if stiffness * cap_volume(mid, radius) < load:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _loaded_pad(robot: Any, q: np.ndarray, side: str) -> str | None:
+    """The pad a foot rests on alone (``"heel"``/``"metatarsal"``), ``None`` if both (flat) or
+    neither touch the ground (pad lowest point at or below ``z = 0``)."""
+    import pinocchio as pin
+
+    from ..multibody.ik import pad_radii
+
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    radii = pad_radii(robot)
+    down = [
+        pad
+        for pad in ("heel", "metatarsal")
+        if data.oMf[model.getFrameId(f"{side}_{pad}")].translation[2] - radii[pad] <= 0.0
+    ]
+    return down[0] if len(down) == 1 else None
+
+
+def _rolling_leg_rates(robot: Any, data: Any, v: np.ndarray, side: str, pad: str | None) -> None:
+    """Set ``v``'s leg rates of ``side`` [rad/s]: the minimum-norm joint rates that keep the
+    body point at the bottom of ``pad`` still (rolling without slip, ``J_x − R J_ωy`` and
+    ``J_z`` rows of the pad sphere centre) given the other coordinates' rates, or, with
+    ``pad=None``, that keep the whole rear foot still. ``data`` must hold the joint Jacobians
+    and frame placements at the configuration."""
+    import pinocchio as pin
+
+    from ..multibody.ik import pad_radii
+
+    model = robot.model
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    leg = [int(model.idx_vs[model.getJointId(f"{side}_{j}")]) for j in ("hip", "knee", "ankle")]
+    others = [i for i in range(model.nv) if i not in leg]
+    if pad is None:
+        J = pin.getFrameJacobian(model, data, model.getFrameId(f"{side}_ankle"), lwa)[[0, 2, 4]]
+        v[leg] = np.linalg.solve(J[:, leg], -J[:, others] @ v[others])
+        return
+    J6 = pin.getFrameJacobian(model, data, model.getFrameId(f"{side}_{pad}"), lwa)
+    J = np.vstack((J6[0] - pad_radii(robot)[pad] * J6[4], J6[2]))
+    Jl = J[:, leg]
+    v[leg] = Jl.T @ np.linalg.solve(Jl @ Jl.T, -J[:, others] @ v[others])
+
+
+class RollReference(NamedTuple):
+    """Pitch reference of the rolling feet over a double stance (:func:`roll_reference`).
+
+    Attributes:
+        t: Sample times [s].
+        pitch: Rear-foot pitch ``(n, 2)`` (columns left, right) [rad] (+ = toes down).
+        rate: Its rate [rad/s].
+        acc: Its acceleration [rad/s²].
+    """
+
+    t: np.ndarray
+    pitch: np.ndarray
+    rate: np.ndarray
+    acc: np.ndarray
+
+    def at(self, t: float) -> dict[str, tuple[float, float, float]]:
+        """Side -> ``(θ, θ̇, θ̈)`` [rad, rad/s, rad/s²] at ``t`` [s] (linear interpolation,
+        held outside the samples)."""
+        return {
+            side: tuple(
+                float(np.interp(t, self.t, arr[:, i])) for arr in (self.pitch, self.rate, self.acc)
+            )
+            for i, side in enumerate(("left", "right"))
+        }
+
+
+def roll_reference(
+    robot: Any, tr: Any, q0: np.ndarray, t0: float, t_end: float, dt: float = 2e-4
+) -> RollReference:
+    """The rear-foot pitch the double-stance roll tasks follow, from ``q0`` at ``t0`` [s].
+
+    A foot on its metatarsal pad (the trailing foot, heel off) follows the minimum-norm
+    joint-rate kinematics of its leg while the torso follows the SLIP upright and the pad
+    rolls without slip (:func:`_rolling_leg_rates`, integrated with step ``dt`` [s]): the heel
+    rises as the torso moves ahead. A foot on its heel (the leading foot, toes up) rolls down to
+    flat with a quintic (minimum-jerk) profile from its initial pitch and rate to flat at rest,
+    over :data:`LANDING_TIME_FACTOR` ``· |θ_flat − θ_0| / |θ̇_0|``, so the fore foot lands
+    without a slap. A flat foot keeps its pitch. The initial rates are those of ``q0`` with
+    :func:`_rolling_leg_rates`, as in :func:`initial_state`.
+    """
+    import pinocchio as pin
+
+    from ..multibody.ik import _flat_rear_foot_angle, pad_radii
+
+    model = robot.model
+    data = model.createData()
+    n = int(math.ceil((t_end - t0) / dt)) + 1
+    ts = t0 + dt * np.arange(n)
+    pitch, rate = np.zeros((n, 2)), np.zeros((n, 2))
+    pads = {side: _loaded_pad(robot, q0, side) for side in ("left", "right")}
+    feet = [model.getFrameId(f"{side}_ankle") for side in ("left", "right")]
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    q = q0.copy()
+    for k, t in enumerate(ts):
+        s = tr.sample(min(t, t_end - 1e-9))
+        v = np.zeros(model.nv)
+        v[:3] = (s.vel[0], s.vel[1], 0.0)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        for i, side in enumerate(("left", "right")):
+            _rolling_leg_rates(robot, data, v, side, pads[side])
+            R = data.oMf[feet[i]].rotation
+            pitch[k, i] = math.atan2(R[0, 2], R[0, 0])
+            rate[k, i] = pin.getFrameJacobian(model, data, feet[i], lwa)[4] @ v
+        q = q + dt * v
+    acc = np.gradient(rate, ts, axis=0)
+    for i, side in enumerate(("left", "right")):
+        if pads[side] is None:
+            pitch[:, i], rate[:, i], acc[:, i] = pitch[0, i], 0.0, 0.0
+        elif pads[side] == "heel":
+            # The fore foot touches down when the sole is still tilted toes up by the heel
+            # pad's penetration over the pad spacing: land there at rest.
+            radii = pad_radii(robot)
+            pin.framesForwardKinematics(model, data, q0)
+            heel = data.oMf[model.getFrameId(f"{side}_heel")].translation
+            meta = data.oMf[model.getFrameId(f"{side}_metatarsal")].translation
+            sink = max(0.0, radii["heel"] - float(heel[2]))
+            flat = _flat_rear_foot_angle(model, data, q0, side, radii)
+            flat -= sink / float(np.hypot(meta[0] - heel[0], meta[2] - heel[2]))
+            th0, w0 = pitch[0, i], rate[0, i]
+            duration = LANDING_TIME_FACTOR * abs(flat - th0) / max(abs(w0), 1e-3)
+            pitch[:, i], rate[:, i], acc[:, i] = _quintic_rest(th0, w0, flat, duration, ts - t0)
+    return RollReference(ts, pitch, rate, acc)
+
+
+def _quintic_rest(
+    x0: float, v0: float, x1: float, duration: float, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quintic from ``(x0, v0, 0)`` to ``(x1, 0, 0)`` over ``duration`` [s], held after:
+    position, rate, acceleration at times ``s`` [s] from its start."""
+    T = duration
+    A = np.array(
+        [[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]]
+    )
+    c3, c4, c5 = np.linalg.solve(A, [x1 - x0 - v0 * T, -v0, 0.0])
+    u = np.clip(s, 0.0, T)
+    x = x0 + v0 * u + c3 * u**3 + c4 * u**4 + c5 * u**5
+    v = v0 + 3 * c3 * u**2 + 4 * c4 * u**3 + 5 * c5 * u**4
+    a = 6 * c3 * u + 12 * c4 * u**2 + 20 * c5 * u**3
+    return x, np.where(s < T, v, 0.0), np.where(s < T, a, 0.0)
 
 
 def run_tracking(
@@ -289,7 +519,7 @@ def run_tracking(
         phase: ``"single"`` or ``"double"``.
         sharing: Double-stance sharing, ``"proportional"`` or ``"min_effort"``.
         gains: Torso gain preset (:data:`GAINS`).
-        foot_model: Single-stance control-model foot, ``"flat"`` or ``"pin"``.
+        foot_model: Control-model foot, ``"flat"`` or ``"pin"`` (both phases).
         dt: Simulator step [s].
         robot: ``"human"`` or ``"erd"``.
         quick: Stored gait and the first 30 % of the phase.
@@ -314,7 +544,8 @@ def run_tracking(
     human = load_robot(robot)
     tr = slip_trajectory(preset, use_planner=not quick, robot=human)
     win = phase_window(tr, phase)
-    q0, v0, t0 = initial_state(human, tr, phase, win)
+    posture = double_stance_posture(human, tr, win) if phase == "double" else None
+    q0, v0, t0 = initial_state(human, tr, phase, win, posture=posture)
     t_end = win["t_end"]
     if quick:
         t_end = t0 + 0.3 * (t_end - t0)
@@ -326,7 +557,35 @@ def run_tracking(
         q_swing = q0[swing_idx].copy()
         swing_data = human.model.createData()
     else:
-        ctrl = DoubleStanceController(human, sharing, gains=g)
+
+        def double_stance_controller() -> Any:
+            return DoubleStanceController(
+                human,
+                sharing,
+                gains=g,
+                foot_model=foot_model,
+                roll_gains=ROLL_GAINS,
+                roll_weight=ROLL_WEIGHT,
+                contact_damping=CONTACT_DAMPING,
+                pad_load_threshold=PAD_LOAD_THRESHOLD,
+            )
+
+        # Press each foot in by the load the control model gives it at the first tick (not
+        # the SLIP's leg-force share): the compliant contact then starts with those forces.
+        for _ in range(LOAD_ITERATIONS):
+            roll_ref = roll_reference(human, tr, q0, t0, win["t_end"], dt=dt)
+            first = double_stance_controller().compute(
+                t0,
+                q0,
+                v0,
+                tr.sample(t0),
+                sim.contacts(q0, v0),
+                foot_pitch_reference=roll_ref.at(t0),
+            )
+            loads = {side: float(first.contact_force_pred[side][1]) for side in ("left", "right")}
+            q0, v0, t0 = initial_state(human, tr, phase, win, loads=loads, posture=posture)
+        ctrl = double_stance_controller()
+        roll_ref = roll_reference(human, tr, q0, t0, win["t_end"], dt=dt)
     rec: dict[str, list] = {
         k: [] for k in ("t", "torso", "slip", "cmd", "pred", "tau", "grf", "status")
     }
@@ -339,7 +598,7 @@ def run_tracking(
             sw = M @ (-(SWING_OMEGA**2) * e - 2.0 * SWING_OMEGA * de)
             cmd = ctrl.compute(t, q, v, ref, contacts, sw)
         else:
-            cmd = ctrl.compute(t, q, v, ref, contacts)
+            cmd = ctrl.compute(t, q, v, ref, contacts, foot_pitch_reference=roll_ref.at(t))
         rec["t"].append(t)
         rec["torso"].append(q[:3].copy())
         rec["slip"].append(ref.pos.copy())
@@ -381,7 +640,7 @@ def run_tracking(
         "robot": robot,
         "sharing": sharing if phase == "double" else None,
         "gains": gains,
-        "foot_model": foot_model if phase == "single" else "pin",
+        "foot_model": foot_model,
         "dt_s": dt,
         "t_start_s": float(t0),
         "t_end_s": float(t_end),

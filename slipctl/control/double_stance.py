@@ -45,6 +45,7 @@ foot's upper bound to 0 before lift-off, the lower bound of the landing foot up)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
@@ -52,7 +53,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from .._validate import require_choice, require_finite, require_positive
+from .._validate import require_array, require_choice, require_finite, require_positive
 from ..errors import ConfigurationError, NoSolutionFound, ParameterError
 from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
@@ -449,8 +450,28 @@ class DoubleStanceController:
         pitch_reference: float = 0.0,
         foot_model: str = "flat",
         relaxation: str = "none",
+        roll_gains: tuple[float, float] | None = None,
+        roll_weight: float = 1e-7,
+        contact_damping: float = 0.0,
+        pad_load_threshold: float = 0.0,
     ):
         self.robot = robot
+        self.pad_load_threshold = require_positive(
+            "pad_load_threshold", pad_load_threshold, "N", allow_zero=True
+        )
+        self.contact_damping = require_positive(
+            "contact_damping", contact_damping, "1/s", allow_zero=True
+        )
+        if roll_gains is None:
+            self.roll_gains = None
+        else:
+            rg = require_array("roll_gains", roll_gains, (2,), "1/s², 1/s")
+            if np.any(rg < 0):
+                raise ParameterError("roll_gains", rg.tolist(), "(k_p, k_d) >= 0 [1/s², 1/s]")
+            self.roll_gains = (float(rg[0]), float(rg[1]))
+        self.roll_weight = require_positive("roll_weight", roll_weight, "1/(rad/s²)²")
+        self._roll_hold: dict = {}
+        self._rolling: list = []
         self.relaxation = require_choice("relaxation", relaxation, ("none", "slack"))
         self.foot_model = require_choice("foot_model", foot_model, FOOT_MODELS)
         self.control_model = ControlModel(robot)
@@ -763,8 +784,8 @@ class DoubleStanceController:
                 layout.append((side, 2, kp))
         layout = tuple(layout)
         n_rows, n_eq, r0, rhs0, G0, A0, E, kk, c0 = self._tick_structure(layout)
-        feet = []
-        for (side, nrow, _), fid in zip(layout, self._foot_frames, strict=True):
+        feet, rolling = [], []
+        for (side, nrow, kp_), fid in zip(layout, self._foot_frames, strict=True):
             # ControlModel.evaluate's point-contact terms at the reference point.
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
             p = oMf[fid].translation
@@ -775,11 +796,22 @@ class DoubleStanceController:
             cx, cz = cops[side].tolist()
             rx, rz = cx - float(p[0]), cz - float(p[2])
             rhs_c = [-(lx + alpha * rz - w * w * rx), -(lz - alpha * rx - w * w * rz), -alpha]
+            if self.contact_damping > 0.0:  # J a + J̇ v = −K_d J v: a moving contact comes to rest
+                vx, _, vz = pin.getFrameVelocity(model, data, fid, _LWA).linear.tolist()
+                kd = self.contact_damping
+                rhs_c = [
+                    rhs_c[0] - kd * (vx + w * rz),
+                    rhs_c[1] - kd * (vz - w * rx),
+                    rhs_c[2] - kd * w,
+                ]
             moment = (0.0, 0.0, 0.0, 0.0)
             if nrow == 3:  # M_y = r_z f_x − r_x f_z of each pad about the reference point
                 r = (pads[side] - cops[side]).tolist()
                 moment = (r[0][1], -r[0][0], r[1][1], -r[1][0])
             feet.append((J6, rx, rz, rhs_c, moment))
+            if nrow == 2 and self.roll_gains is not None:  # rolling foot: its pitch task
+                R = oMf[fid].rotation
+                rolling.append((side, kp_, J6, alpha, w, math.atan2(R[0, 2], R[0, 0])))
         # eqn 57 rows (as _leg_com_rows): m_i J_c,i and m_i (g − c̈_i drift).
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
         gx, gz = self.gravity.tolist()
@@ -803,7 +835,65 @@ class DoubleStanceController:
                 (n_rows, r0, rhs0, G0, A0, E, kk, c0),
             )
         self._last_eval = (q, vc, dict(cops), tuple(s for s, nrow, _ in layout if nrow == 3))
+        self._rolling = rolling
         return A, b, Bk, pads, cops
+
+    def _roll_rows(self, A, b, Bk, reference):
+        """``A``, ``b`` extended by the roll tasks of the feet that roll on one pad.
+
+        Each such foot's pitch acceleration (a linear function of ``u`` on the control model)
+        should be ``θ̈_des = θ̈_ref + k_p (θ_ref − θ) + k_d (θ̇_ref − θ̇)`` [rad/s²]
+        (``roll_gains``); the reference is ``reference[side] = (θ_ref, θ̇_ref, θ̈_ref)``
+        [rad, rad/s, rad/s²], else the pitch the foot had when it started rolling on that
+        pad, held. The task is soft: one slack unknown ``s_i`` per rolling foot is appended to
+        ``u`` with the row ``θ̈_i(u) − s_i = θ̈_des,i``, so ``s_i`` is that foot's
+        roll-acceleration error, weighted in the QP cost by ``roll_weight``.
+
+        Returns:
+            ``(A (n_eq + n_r, 20 + n_r), b (n_eq + n_r,))``.
+        """
+        kp, kd = self.roll_gains
+        hold = self._roll_hold
+        rolling_sides = {r[0] for r in self._rolling}
+        for side in [side for side in hold if side not in rolling_sides]:
+            del hold[side]
+        n, n_u, n_r = A.shape[0], A.shape[1], len(self._rolling)
+        out = np.zeros((n + n_r, n_u + n_r))
+        out[:n, :n_u] = A
+        rhs = np.zeros(n + n_r)
+        rhs[:n] = b
+        for i, (side, pad, J6, alpha_drift, w, theta) in enumerate(self._rolling):
+            if reference is not None and side in reference:
+                th_ref, w_ref, a_ref = (float(x) for x in reference[side])
+            else:
+                if hold.get(side, (None,))[0] != pad:
+                    hold[side] = (pad, theta)
+                th_ref, w_ref, a_ref = hold[side][1], 0.0, 0.0
+            a_des = a_ref + kp * (th_ref - theta) + kd * (w_ref - w)
+            jk = J6[4].take(self._keep)
+            out[n + i, :14] = jk @ Bk[:, :14]
+            out[n + i, n_u + i] = -1.0
+            rhs[n + i] = a_des - alpha_drift - jk @ Bk[:, 14]
+        return out, rhs
+
+    def _roll_qp(self, n_eq: int, n_r: int):
+        """The min-effort QP with ``n_r`` roll-task slack unknowns (built once per size)."""
+        key = ("roll", n_eq, n_r)
+        hit = self._qp_cache.get(key)
+        if hit is None:
+            n_u, _, common = self._qp_spec
+            opts = dict(common)
+            opts["effort_weights"] = np.r_[
+                common["effort_weights"], np.full(n_r, EFFORT_SCALE * self.roll_weight)
+            ]
+            cmap = np.zeros((self._contact_map.shape[0], n_u + n_r))
+            cmap[:, :n_u] = self._contact_map
+            cmap.setflags(write=False)
+            hit = self._qp_cache[key] = (
+                build_torque_sharing(n_u + n_r, n_eq, sharing="min_effort", **opts),
+                cmap,
+            )
+        return hit
 
     def _assemble_flat_numpy(self, M, h, tau_known, torso_acc, feet, legs, layout, st):
         """numpy path of :meth:`_tick_flat`'s rows (what :data:`_ASSEMBLE_SOURCE` computes)."""
@@ -977,6 +1067,7 @@ class DoubleStanceController:
         normal_force_max: Mapping[str, float] | None = None,
         normal_force_min: Mapping[str, float] | None = None,
         cop_acceleration: Mapping[str, np.ndarray] | None = None,
+        foot_pitch_reference: Mapping[str, tuple[float, float, float]] | None = None,
     ) -> DoubleStanceCommand:
         """One controller tick.
 
@@ -1016,7 +1107,7 @@ class DoubleStanceController:
         if flat:
             loaded = {}
             for side in SIDES:
-                lp = _loaded_pads(contact_of(contacts, side))
+                lp = _loaded_pads(contact_of(contacts, side), self.pad_load_threshold)
                 loaded[side] = (True, True) if lp is None or not any(lp) else lp
             A, b, Bk, pads, cops = self._tick_flat(q, v, loaded, targets.acc, tau_known)
         else:
@@ -1074,8 +1165,29 @@ class DoubleStanceController:
         weights = [[wl, wr], [wl, wr], [wl, wr]]
         status = "cop_fallback" if fallback else "ok"
         qp, qp_relaxed, qp_fallback = self._qps(A.shape[0])
+        if flat and self._rolling:
+            # Feet rolling on one pad: their roll tasks (soft, min-effort QP with slacks). With
+            # "proportional" eqns 53-55 and the roll tasks over-determine the torques (3 torso
+            # + 2 roll + 3 sharing rows for 6 torques), so the min-effort QP is used.
+            if self.sharing == "proportional":
+                status = "min_effort_fallback"
+            n_r = len(self._rolling)
+            A, b = self._roll_rows(A, b, Bk, foot_pitch_reference)
+            qp, cmap = self._roll_qp(A.shape[0], n_r)
+            if self._limits_key.get(id(qp)) != limits_key:
+                self._limits_key.pop(id(qp), None)
+                qp.set_friction(self.friction)
+                qp.set_min_normal_force(0.0)
+                qp.set_limits(
+                    np.r_[lower, np.full(n_r, -np.inf)], np.r_[upper, np.full(n_r, np.inf)]
+                )
+                self._limits_key[id(qp)] = limits_key
+            res = qp.solve(A, b, contact_map=cmap)
+        else:
+            res = None
         try:
-            res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
+            if res is None:
+                res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))
         except NoSolutionFound:
             if qp_fallback is None:
                 raise
@@ -1089,7 +1201,7 @@ class DoubleStanceController:
             if res is None:
                 res = qp_fallback.solve(A, b, **qp_kwargs(qp_fallback))
                 status = "min_effort_fallback"
-        u = res.u
+        u = res.u[: self.n_u]
         tau = np.zeros(self.nv)
         tau[self._act] = u[TAU]
         if flat:
@@ -1123,12 +1235,19 @@ class DoubleStanceController:
         )
 
 
-def _loaded_pads(contact: Any) -> tuple[bool, bool] | None:
+def _loaded_pads(contact: Any, threshold: float = 0.0) -> tuple[bool, bool] | None:
     """``(heel loaded, metatarsal loaded)`` from a measured foot contact's spheres, or
-    ``None`` when the contact does not report its spheres."""
+    ``None`` when the contact does not report its spheres. With both pads on the ground, one
+    whose normal force is below ``threshold`` [N] counts as unloaded (the foot rolls on the
+    other)."""
     spheres = getattr(contact, "spheres", None)
     if not spheres:
         return None
     heel = any(s.normal_force > 0.0 for s in spheres if s.name.endswith("heel"))
     meta = any(s.normal_force > 0.0 for s in spheres if s.name.endswith("metatarsal"))
+    if heel and meta and threshold > 0.0:
+        f_heel = sum(s.normal_force for s in spheres if s.name.endswith("heel"))
+        f_meta = sum(s.normal_force for s in spheres if s.name.endswith("metatarsal"))
+        if min(f_heel, f_meta) < threshold:
+            return f_heel >= f_meta, f_meta > f_heel
     return heel, meta
