@@ -60,8 +60,10 @@ LOAD_ITERATIONS = 2
 #: the support (the foot becomes flat in the control model) once it carries this load [N].
 PAD_LOAD_THRESHOLD = 100.0
 #: Duration of the leading foot's roll from its heel down to flat, in units of
-#: ``|θ_flat − θ_0| / |θ̇_0|`` (the time it would take at its initial roll rate) [-].
-LANDING_TIME_FACTOR = 3.0
+#: ``|θ_flat − θ_0| / |θ̇_0|`` (the time it would take at its initial roll rate) [-]: 2.5 is
+#: the longest for which the quintic from ``(θ_0, θ̇_0, 0)`` to ``(θ_flat, 0, 0)`` does not
+#: overshoot (at 3 it passes the target by 1.3 % and comes back).
+LANDING_TIME_FACTOR = 2.5
 #: Apex ``(d, y, ẋ)`` [m, m, m/s] and swing angle [rad] of each preset's periodic gait, as
 #: found by ``planners.limit_cycle.find_limit_cycle(params, speed, free="swing_angle")`` at
 #: commit 3b292a8; used by ``--quick`` to skip the (slow) search.
