@@ -9,6 +9,19 @@ swing leg is held by a joint PD at its initial angles. Reports the largest torso
 distance and pitch error, the largest difference between commanded and control-model torso
 accelerations, the peak joint torque, and writes plots and data to ``--out``.
 
+Double stance (the first reachable start is at 50 % of the phase, each foot on one pad: the
+trailing foot on its metatarsal pad, the leading one on its heel): each foot that rolls on
+one pad gets a soft roll task in the controller (``roll_gains``) following
+:func:`roll_reference` (the trailing heel rises with the leg's minimum-norm kinematics, the
+leading foot rolls down to flat with a quintic that lands at rest); the start rolls at those
+rates, with each pad pressed in for the load the control model gives it at the first tick.
+Before (commit 9519402) the IK start held both rolling feet's pitch still, which near the
+straight knees took joint rates up to 38 rad/s: the control model asked for 1455 + 812 N of
+vertical GRF (the flat-foot penetrations gave 175 + 316 N) and, the rolls being free,
+accelerated the trailing foot's roll at 2160 rad/s² (7800 rad/s² 6.6 ms later); the torques
+reached the URDF limits and the QP became infeasible after 34 ticks. With the rolling start
+alone and no roll tasks it stopped after 247 of 325 ticks.
+
 Ctrl-C during the simulation (issue 9, "nothing is lost"): :func:`run_tracking` raises
 :class:`~slipctl.errors.RunInterrupted` carrying the :class:`TrackingResult` of the ticks run
 so far; the command writes the outputs for them (atomically), reports ``"interrupted": true``,

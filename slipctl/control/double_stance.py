@@ -437,6 +437,24 @@ class DoubleStanceController:
             (``status="relaxed"``). In the compliant simulator the slack solutions (proxsuite
             at its iteration limit) drove the double stance to an infeasible state within
             ~10 ms, the direct fallback did not.
+        roll_gains: ``(k_p [1/s²], k_d [1/s])``: with ``foot_model="flat"``, each foot that
+            rests on one pad only (it rolls about it: a degree of freedom the torso rows and
+            eqns 53–55 leave free) gets a soft roll task
+            ``θ̈ = θ̈_ref + k_p (θ_ref − θ) + k_d (θ̇_ref − θ̇)`` on its rear-foot pitch ``θ``
+            [rad] (reference from ``compute(foot_pitch_reference=...)``, else the pitch at
+            which it started rolling, held), solved by the ``min_effort`` QP with one slack
+            unknown per rolling foot (``status="min_effort_fallback"`` for
+            ``"proportional"``: 3 torso + 2 roll + 3 sharing rows over-determine 6 torques).
+            ``None`` (default): no roll task (the rolls are whatever the sharing gives).
+        roll_weight: QP weight of a roll-acceleration error, per (rad/s²)², on the scale of
+            the torques' ``1/τ_max²`` [1/(rad/s²)²].
+        contact_damping: ``K_d`` [1/s] of the contact rows: ``J a + J̇ v = −K_d J v`` (0:
+            the paper's ``J a + J̇ v = 0``), so a foot that lands with some roll rate or a
+            pad that drifts in the compliant ground is brought to rest (``"flat"`` only).
+        pad_load_threshold: A pad of a foot on the ground counts as support only once it
+            carries this normal force [N] when the other pad is loaded too (0: any contact),
+            so a landing fore foot joins the support when it has some load, not at its
+            first touch (``"flat"`` only).
     """
 
     def __init__(
@@ -470,8 +488,9 @@ class DoubleStanceController:
                 raise ParameterError("roll_gains", rg.tolist(), "(k_p, k_d) >= 0 [1/s², 1/s]")
             self.roll_gains = (float(rg[0]), float(rg[1]))
         self.roll_weight = require_positive("roll_weight", roll_weight, "1/(rad/s²)²")
-        self._roll_hold: dict = {}
-        self._rolling: list = []
+        self._roll_hold: dict = {}  # side -> (pad, pitch [rad]) held without a reference
+        self._rolling: list = []  # this tick's feet on one pad (with roll_gains)
+        self._roll_qp_cache: dict = {}  # (n_eq, n_roll) -> (QP with slacks, contact map)
         self.relaxation = require_choice("relaxation", relaxation, ("none", "slack"))
         self.foot_model = require_choice("foot_model", foot_model, FOOT_MODELS)
         self.control_model = ControlModel(robot)
@@ -878,8 +897,8 @@ class DoubleStanceController:
 
     def _roll_qp(self, n_eq: int, n_r: int):
         """The min-effort QP with ``n_r`` roll-task slack unknowns (built once per size)."""
-        key = ("roll", n_eq, n_r)
-        hit = self._qp_cache.get(key)
+        key = (n_eq, n_r)
+        hit = self._roll_qp_cache.get(key)
         if hit is None:
             n_u, _, common = self._qp_spec
             opts = dict(common)
@@ -889,7 +908,7 @@ class DoubleStanceController:
             cmap = np.zeros((self._contact_map.shape[0], n_u + n_r))
             cmap[:, :n_u] = self._contact_map
             cmap.setflags(write=False)
-            hit = self._qp_cache[key] = (
+            hit = self._roll_qp_cache[key] = (
                 build_torque_sharing(n_u + n_r, n_eq, sharing="min_effort", **opts),
                 cmap,
             )
@@ -1084,6 +1103,9 @@ class DoubleStanceController:
                 weight-transfer schedule ramps it to 0 before lift-off).
             normal_force_min: Side -> lower bound [N] (default ``min_normal_force``).
             cop_acceleration: Side -> COP-path acceleration ``(2,)`` [m/s²] (default 0).
+            foot_pitch_reference: Side -> ``(θ_ref, θ̇_ref, θ̈_ref)`` rear-foot pitch reference
+                [rad, rad/s, rad/s²] of the roll tasks (used with ``roll_gains`` while that
+                foot rests on one pad).
 
         Returns:
             :class:`DoubleStanceCommand`.
