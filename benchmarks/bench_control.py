@@ -33,14 +33,32 @@ from slipctl.multibody import Simulator, load_human  # noqa: E402
 
 
 def _states(human):
-    """Start states of the single- and double-stance tracking experiments (SLIP + IK)."""
+    """``[single, double flat, double experiment, double flat infeasible]``, each ``(q, v,
+    SLIP sample)``: the start states of the single- and double-stance tracking experiments
+    (SLIP + IK); a double-stance state with both feet flat (IK on the SLIP's mid double
+    stance, trailing foot 0.10 m behind the COM, leading foot 0.05 m ahead, each pressed in
+    for its SLIP leg's vertical force) where the proportional QP of eqns 53-55 is feasible;
+    and one with the feet 0.15 m either side, where it is not (the tick falls back to
+    min-effort, the proportional rows conflicting with the pads' friction cones)."""
     from slipctl.commands.stance import initial_state, phase_window, slip_trajectory
+    from slipctl.multibody.ik import FootPlacement, flat_foot_penetration, state_from_slip
 
     tr = slip_trajectory("millard2011_walk", use_planner=False)
     out = []
     for phase in ("single", "double"):
-        q, v, t0 = initial_state(human, tr, phase, phase_window(tr, phase))
+        win = phase_window(tr, phase)
+        q, v, t0 = initial_state(human, tr, phase, win)
         out.append((q, v, tr.sample(t0)))
+    s = tr.sample(0.5 * (win["t_start"] + win["t_end"]))
+    f = [max(float(s.leg_forces[i, 1]), 0.0) for i in (win["trail"], win["lead"])]
+    pen = [flat_foot_penetration(x, human) for x in f]
+    for behind, ahead, at in ((0.10, 0.05, 1), (0.15, 0.15, 3)):
+        feet = [
+            FootPlacement("left", s.pos[0] - behind, height=-pen[0]),
+            FootPlacement("right", s.pos[0] + ahead, height=-pen[1]),
+        ]
+        res = state_from_slip(human, s.pos, s.vel, feet)
+        out.insert(at, (res.q, res.v, s))
     return out
 
 
@@ -172,7 +190,7 @@ def benchmarks(quick: bool) -> list[Entry]:
         ),
     ]
     gains = TorsoGains.critically_damped(20.0)
-    (q1, v1, ref1), (q2, v2, ref2) = _states(human)
+    (q1, v1, ref1), (q2, v2, ref2), (q3, v3, ref3), (q4, v4, ref4) = _states(human)
     c1 = sim.contacts(q1, v1)
     sw = np.array([5.0, -3.0, 0.5])
     from slipctl.control._stance_kernel import load_kernel
@@ -194,8 +212,8 @@ def benchmarks(quick: bool) -> list[Entry]:
     c2 = sim.contacts(q2, v2)
     ds_note = (
         "goal median <= 100 us incl. the torque-sharing QP (~30 x aba on the reference box); "
-        "flat-foot tick compiled (slipctl.control._double_stance_kernel); session 3: "
-        "275 -> ~110 us"
+        "both feet flat; flat-foot tick compiled (slipctl.control._double_stance_kernel); "
+        "session 3: 275 -> ~105 us"
     )
     for sharing, kernel in (("proportional", True), ("min_effort", True), ("proportional", False)):
         ctrl = DoubleStanceController(human, sharing, gains=gains, foot_model="flat")
@@ -215,6 +233,46 @@ def benchmarks(quick: bool) -> list[Entry]:
         path = f"first tick {first.qp.solver}, then {second.qp.solver}; status {first.status}"
         name = f"double-stance tick, {sharing}" + ("" if kernel else ", numpy QP")
         out += _entries(name, tick, n, aba, f"{ds_note}; {how} ({path})")
+    # the controller as `slipctl stance --phase double` runs it, at that run's start state
+    # (feet on one pad each: roll tasks, the min-effort QP with slacks)
+    from slipctl.commands import stance as stance_cmd
+
+    c3 = sim.contacts(q3, v3)
+    ctrl = DoubleStanceController(
+        human,
+        "min_effort",
+        gains=gains,
+        foot_model="flat",
+        roll_gains=stance_cmd.ROLL_GAINS,
+        roll_weight=stance_cmd.ROLL_WEIGHT,
+        contact_damping=stance_cmd.CONTACT_DAMPING,
+        pad_load_threshold=stance_cmd.PAD_LOAD_THRESHOLD,
+    )
+    first = ctrl.compute(0.0, q3, v3, ref3, c3)
+
+    def tick(ctrl=ctrl):
+        return ctrl.compute(0.0, q3, v3, ref3, c3)
+
+    note = (
+        "the double-stance experiment's controller (roll tasks, contact damping, pad-load "
+        f"threshold) at its start state; rolling feet {len(ctrl._rolling)}, status "
+        f"{first.status}, QP {first.qp.solver}"
+    )
+    out += _entries("double-stance tick, experiment settings", tick, n, aba, note)
+    # the proportional QP infeasible: the compiled active set gives up, proxsuite reports it,
+    # then the min-effort QP (what every rolling-foot tick of the experiment would pay
+    # without its roll tasks)
+    c4 = sim.contacts(q4, v4)
+    ctrl = DoubleStanceController(human, "proportional", gains=gains, foot_model="flat")
+    first = ctrl.compute(0.0, q4, v4, ref4, c4)
+
+    def tick(ctrl=ctrl):
+        return ctrl.compute(0.0, q4, v4, ref4, c4)
+
+    note = f"feet flat 0.15 m either side of the COM; status {first.status} (not a goal)"
+    out += _entries(
+        "double-stance tick, proportional infeasible", tick, max(30, n // 30), aba, note
+    )
     return out
 
 

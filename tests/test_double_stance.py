@@ -443,8 +443,23 @@ def test_pads_loaded_matches_the_sphere_detail(human):
     assert len(seen) >= 3
 
 
-@pytest.mark.parametrize("sharing", ["proportional", "min_effort"])
-def test_compiled_flat_tick_equals_numpy_tick(human, sharing):
+#: The double-stance experiment's settings (slipctl.commands.stance): roll tasks for feet on
+#: one pad, contact damping, a pad-load threshold.
+EXPERIMENT = dict(
+    roll_gains=(100.0, 20.0), roll_weight=1e-4, contact_damping=20.0, pad_load_threshold=100.0
+)
+
+
+@pytest.mark.parametrize(
+    "sharing, options",
+    [
+        ("proportional", {}),
+        ("min_effort", {}),
+        ("min_effort", EXPERIMENT),
+        ("proportional", EXPERIMENT),
+    ],
+)
+def test_compiled_flat_tick_equals_numpy_tick(human, sharing, options):
     """The compiled flat-foot tick (ds_tick + ds_result, Pinocchio's data read in place)
     against the numpy/LAPACK tick of the same controller class: both feet flat, one foot
     rolling on its heel or metatarsal pad; the same status and QP path, torques, predicted
@@ -457,14 +472,14 @@ def test_compiled_flat_tick_equals_numpy_tick(human, sharing):
     if dsk.load("ds_tick") is None:
         pytest.skip("no C compiler")
     rng = np.random.default_rng(70 + (sharing == "min_effort"))
-    fast = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
-    slow = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat")
+    fast = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat", **options)
+    slow = DoubleStanceController(human, sharing, gains=GAINS, foot_model="flat", **options)
     slow.use_kernel = False
-    pads = [(300.0, 200.0), (0.0, 350.0), (420.0, 0.0)]
+    pads = [(300.0, 200.0), (0.0, 350.0), (420.0, 0.0), (60.0, 400.0)]
     n, statuses = 0, set()
     for res in ds_states(human, rng, 6, flat=True):
         q, v = res.q, res.v
-        for lp, rp in ((0, 0), (1, 2), (2, 0), (0, 1)):
+        for lp, rp in ((0, 0), (1, 2), (2, 0), (0, 1), (3, 0)):
             ref = {
                 "pos": q[:2] + rng.normal(0, 0.002, 2),
                 "vel": v[:2] + rng.normal(0, 0.01, 2),
@@ -481,6 +496,7 @@ def test_compiled_flat_tick_equals_numpy_tick(human, sharing):
                     fast.compute(0.0, q, v, ref, contacts)
                 continue
             a = fast.compute(0.0, q, v, ref, contacts)
+            good = (q, v, ref, contacts)
             assert a.status == b.status and a.qp.solver == b.qp.solver
             statuses.add(a.status)
             for name in ("tau", "torso_acc_cmd", "torso_acc_pred", "acc_pred"):
@@ -501,12 +517,12 @@ def test_compiled_flat_tick_equals_numpy_tick(human, sharing):
                 np.testing.assert_allclose(c1.cop, c2.cop, rtol=0, atol=1e-12)
                 np.testing.assert_allclose(c1.jacobian, c2.jacobian, rtol=0, atol=1e-12)
             n += 1
-    assert n >= 12 and "ok" in statuses
+    assert n >= 12 and ("ok" in statuses or (options and "min_effort_fallback" in statuses))
     # the rolling (one-pad) layouts ran through the kernel too
     assert sum(not all(lp) for key in fast._fused_layouts for lp in key) >= 2
     twin = copy.deepcopy(fast)  # builds its own kernel buffers on its own Pinocchio data
-    x = twin.compute(0.0, q, v, ref, contacts).tau
-    np.testing.assert_array_equal(x, fast.compute(0.0, q, v, ref, contacts).tau)
+    x = twin.compute(0.0, *good).tau
+    np.testing.assert_array_equal(x, fast.compute(0.0, *good).tau)
 
 
 TorsoTargetsFields = ("acc", "feedforward", "feedback", "error", "error_rate")

@@ -32,6 +32,9 @@ from .torque_sharing import load_c_function
 N_U_FLAT = 20
 N_EQ_FLAT = 15
 SIDES = ("left", "right")
+#: Predicted normal force [N] below which a foot's predicted COP is its reference point
+#: (the C source's ``COP_MIN_FORCE``).
+COP_MIN_FORCE = 1e-6
 
 SOURCE = r"""
 #include <math.h>
@@ -56,6 +59,7 @@ SOURCE = r"""
 
 #define PTR(T, k) ((T *)(uintptr_t)ctx[k])
 #define NU 20
+#define COP_MIN_FORCE 1e-6 /* [N], as double_stance.COP_MIN_FORCE */
 
 static int assemble(const uint64_t *ctx)
 {
@@ -197,12 +201,14 @@ int ds_assemble(const uint64_t *ctx) { return assemble(ctx); }
    then the rows. ctx entries 0-13 as assemble (dtab is written here), then
    14 q, 15 vc (control-model velocity, midfeet 0), 16 ptab: kp_x kd_x kp_z kd_z kp_p kd_p,
    pitch reference, reference x z xd zd xdd zdd, heel and metatarsal pad radii, gravity x z,
-   leg masses (left, right); 17-20 world origins of the pad frames (left heel, left
-   metatarsal, right heel, right metatarsal: Pinocchio data.oMf translations, 3 each);
+   leg masses (left, right), contact damping K_d [1/s] (0: none); 17-20 world origins of
+   the pad frames (left heel, left metatarsal, right heel, right metatarsal: Pinocchio
+   data.oMf translations, 3 each);
    21-22 foot frame origins; 23-24 classical accelerations of the foot frames (6 each,
    LOCAL_WORLD_ALIGNED, linear then angular); 25-26 rotations of the hip joints (data.oMi,
    3 x 3 column-major); 27-28 subtree COM accelerations of the hips (data.acom, local);
-   29 out: pad points (2 x 2 per foot, x z) then reference points (x z per foot), 30 out:
+   29 out: pad points (2 x 2 per foot, x z), reference points (x z per foot), each foot's
+   angular rate (LOCAL_WORLD_ALIGNED y), 30 out:
    torso targets (acc, feedforward, feedback, error, error rate: 15).
    Returns assemble's code. */
 int ds_tick(const uint64_t *ctx)
@@ -253,6 +259,18 @@ int ds_tick(const uint64_t *ctx)
         d[2] = -(lx + alpha * rz - w * w * rx);
         d[3] = -(lz - alpha * rx - w * w * rz);
         d[4] = -alpha;
+        geo[12 + f] = w;
+        if (pt[19] > 0.0) { /* contact damping: J a + Jdot v = -K_d J v */
+            const double kd = pt[19];
+            double vx = 0.0, vz = 0.0;
+            for (int j = 0; j < nv; j++) {
+                vx += J[j] * vc[j];
+                vz += J[2 * nv + j] * vc[j];
+            }
+            d[2] = d[2] - kd * (vx + w * rz);
+            d[3] = d[3] - kd * (vz - w * rx);
+            d[4] = d[4] - kd * w;
+        }
         d[5] = d[6] = d[7] = d[8] = 0.0;
         if (nrow[f] == 3) { /* M_y = r_z f_x - r_x f_z of each pad about the reference point */
             d[5] = pts[1] - cop[1];
@@ -301,7 +319,7 @@ int ds_result(const uint64_t *ctx)
         const double fzh = u[c + 1], fzm = u[c + 3], fz = fzh + fzm;
         cf[2 * f] = u[c] + u[c + 2];
         cf[2 * f + 1] = fz;
-        if (fz > 0) {
+        if (fz > COP_MIN_FORCE) {
             cop[2 * f] = (fzh * pts[0] + fzm * pts[2]) / fz;
             cop[2 * f + 1] = (fzh * pts[1] + fzm * pts[3]) / fz;
         } else {
@@ -421,7 +439,7 @@ class FlatTick(Assembler):
         self.q = np.zeros(model.nq)
         self.vc = np.zeros(nv)
         g = ctrl.gains
-        self.ptab = np.zeros(19)
+        self.ptab = np.zeros(20)
         self.ptab[:7] = (g.kp_x, g.kd_x, g.kp_z, g.kd_z, g.kp_pitch, g.kd_pitch) + (
             ctrl.pitch_reference,
         )
@@ -429,7 +447,7 @@ class FlatTick(Assembler):
         self.ptab[15:17] = ctrl.gravity
         self.ptab[17:19] = ctrl._leg_mass
         self.facc = (np.zeros(6), np.zeros(6))
-        self.geo = np.zeros(12)
+        self.geo = np.zeros(14)
         self.targets = np.zeros((5, 3))
         # Pinocchio's own memory, read in place (kept alive with the data they view)
         self._views = [data.M, data.nle]

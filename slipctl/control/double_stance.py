@@ -97,6 +97,9 @@ FLAT_INDEX = {
     "right": {"tau": (3, 4, 5), "pads": ((10, 11), (12, 13)), "force": (16, 17), "normal": 19},
 }
 N_U_FLAT = 20
+#: Predicted normal force [N] below which a foot's predicted COP is its reference point (the
+#: QP's "unloaded" is a force at rounding level, whose pad-weighted COP is meaningless).
+COP_MIN_FORCE = _dsk.COP_MIN_FORCE
 #: Scale of the QP's effort weights (see :class:`DoubleStanceController`).
 EFFORT_SCALE = 1e4
 N_EQ_FLAT = 15
@@ -859,21 +862,33 @@ class DoubleStanceController:
         sharing_weights,
         normal_force_min,
         normal_force_max,
+        foot_pitch_reference=None,
     ) -> DoubleStanceCommand:
         """:meth:`compute` for ``foot_model="flat"`` through the compiled tick (same numbers
         as the numpy path to rounding; ``tests/test_double_stance.py``)."""
-        loaded = {"left": loaded_pads(contact_of(contacts, "left"))}
-        loaded["right"] = loaded_pads(contact_of(contacts, "right"))
+        thr = self.pad_load_threshold
+        loaded = {"left": loaded_pads(contact_of(contacts, "left"), thr)}
+        loaded["right"] = loaded_pads(contact_of(contacts, "right"), thr)
         A, b, Bk, targets = self._tick_fused(fused, q, v, reference_floats(reference), loaded)
         res, status, w = self._share(
-            A, b, contacts, sharing_weights, normal_force_min, normal_force_max, loaded, False
+            A,
+            b,
+            contacts,
+            sharing_weights,
+            normal_force_min,
+            normal_force_max,
+            loaded,
+            False,
+            Bk,
+            foot_pitch_reference,
         )
         n_eq = A.shape[0]
         if n_eq not in fused._rows:  # later ticks write their rows into the QP's own inputs
             rows = self._qps(n_eq)[0].kernel_rows()
             if rows is not None and rows[0].shape == A.shape:
                 fused.use_rows(n_eq, *rows)
-        fused.result(res.u)
+        u = res.u
+        fused.result(u if u.shape[0] == N_U_FLAT else u[:N_U_FLAT])
         a = fused.a.copy()
         out = fused.out.copy()
         return DoubleStanceCommand(
@@ -929,6 +944,7 @@ class DoubleStanceController:
         if self.passive_torque is not None and self._passive_matters:
             fused.tk[:] = self.passive_torque(q, v)
         fused.ptab[7:13] = ref
+        fused.ptab[19] = self.contact_damping
         pin.computeAllTerms(model, data, q, vc)
         pin.updateFramePlacements(model, data)
         for J6, facc, fid in zip(fused.J6, fused.facc, self._foot_frames, strict=True):
@@ -938,6 +954,17 @@ class DoubleStanceController:
         for Jc, j in zip(fused.Jc, self._hip_joints, strict=True):
             Jc[...] = pin.jacobianSubtreeCenterOfMass(model, data, j)
         A, b, Bk = fused.tick()
+        rolling = []
+        if self.roll_gains is not None:  # feet on one pad: their pitch tasks (_roll_rows)
+            geo = fused.geo
+            for f, ((side, nrow, kp_), fid) in enumerate(
+                zip(layout, self._foot_frames, strict=True)
+            ):
+                if nrow == 2:
+                    R = data.oMf[fid].rotation
+                    theta = math.atan2(R[0, 2], R[0, 0])
+                    rolling.append((side, kp_, fused.J6[f], fused.facc[f][4], geo[12 + f], theta))
+        self._rolling = rolling
         # (the kernel's buffers: last_terms reads them before the next tick overwrites both)
         self._last_eval = (q, vc, fused.geo[8:12], flat_sides)
         return A, b, Bk, TorsoTargets._make(fused.targets.copy())  # (its five rows)
@@ -1095,13 +1122,7 @@ class DoubleStanceController:
         q = fast_vector("q", q, self._nq, "m, rad")
         v = fast_vector("v", v, self.nv, "m/s, rad/s")
         flat = self.foot_model == "flat"
-        if (
-            flat
-            and self.use_kernel
-            and self.roll_gains is None  # (the compiled tick has no roll tasks,
-            and not self.contact_damping  # contact damping or pad-load threshold)
-            and not self.pad_load_threshold
-        ):
+        if flat and self.use_kernel:
             fused = self._fused if self._fused is not None else self._fused_tick()
             if fused is not None:
                 return self._compute_fused(
@@ -1113,6 +1134,7 @@ class DoubleStanceController:
                     sharing_weights,
                     normal_force_min,
                     normal_force_max,
+                    foot_pitch_reference,
                 )
         fallback = False
         pos, vel, acc = reference_arrays(reference)
@@ -1163,7 +1185,7 @@ class DoubleStanceController:
                 fz_h, fz_m = ul[hz], ul[mz]
                 fz = fz_h + fz_m
                 contact_force[s] = np.array((ul[hx] + ul[mx], fz))
-                if fz > 0:  # predicted COP: normal-force-weighted pad points
+                if fz > COP_MIN_FORCE:  # predicted COP: normal-force-weighted pad points
                     (hx_, hz_), (mx_, mz_) = pads[s].tolist()
                     cops[s] = np.array(
                         ((fz_h * hx_ + fz_m * mx_) / fz, (fz_h * hz_ + fz_m * mz_) / fz)
@@ -1188,7 +1210,7 @@ def loaded_pads(contact: Any, threshold: float = 0.0) -> tuple[bool, bool]:
     it does not say (no sphere detail, or neither pad loaded: the foot is taken as flat);
     ``threshold`` [N] as :func:`_loaded_pads`."""
     pads = getattr(contact, "pads_loaded", None)  # the simulator's FootContact
-    lp = pads() if pads is not None and threshold <= 0.0 else _loaded_pads(contact, threshold)
+    lp = pads(threshold) if pads is not None else _loaded_pads(contact, threshold)
     return (True, True) if lp is None or not any(lp) else lp
 
 

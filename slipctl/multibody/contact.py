@@ -73,6 +73,7 @@ _PAD_KINDS: dict[tuple[str, ...], tuple[int, ...]] = {}
 def _pad_kind(name: str) -> int:
     return 0 if name.endswith("heel") else 1 if name.endswith("metatarsal") else 2
 
+
 #: Friction laws of :class:`ContactParameters`.
 FRICTION_MODELS = ("bristle", "coulomb")
 
@@ -368,27 +369,29 @@ class FootContact:
             return {names[i]: fz[i] for i in self._idx}
         return {sp.name: sp.normal_force for sp in self.spheres}
 
-    def pads_loaded(self) -> tuple[bool, bool]:
+    def pads_loaded(self, threshold: float = 0.0) -> tuple[bool, bool]:
         """``(heel loaded, metatarsal loaded)``: whether any of this foot's spheres named
         ``*heel`` / ``*metatarsal`` carries a normal force > 0 (from the per-sphere buffers,
-        without building :attr:`spheres`)."""
+        without building :attr:`spheres`). With both pads loaded and ``threshold`` > 0 [N],
+        the pad whose total normal force is below it (the lighter one) counts as unloaded."""
         snap = self._snap
         if type(snap) is SphereBuffer:
             fz, names = snap.fz(), snap.names
             kinds = _PAD_KINDS.get(names)
             if kinds is None:
                 kinds = _PAD_KINDS[names] = tuple(_pad_kind(n) for n in names)
-            loaded = [False, False, False]  # heel, metatarsal, other
-            for i in self._idx:
-                if fz[i] > 0.0:
-                    loaded[kinds[i]] = True
-            return loaded[0], loaded[1]
-        heel = meta = False
-        for sp in self.spheres:
-            if sp.normal_force > 0.0:
-                kind = _pad_kind(sp.name)
-                heel = heel or kind == 0
-                meta = meta or kind == 1
+            pairs = [(kinds[i], fz[i]) for i in self._idx]
+        else:
+            pairs = [(_pad_kind(sp.name), sp.normal_force) for sp in self.spheres]
+        loaded = [False, False, False]  # heel, metatarsal, other
+        total = [0.0, 0.0, 0.0]
+        for kind, f in pairs:
+            if f > 0.0:
+                loaded[kind] = True
+            total[kind] += f
+        heel, meta = loaded[0], loaded[1]
+        if heel and meta and threshold > 0.0 and min(total[0], total[1]) < threshold:
+            return total[0] >= total[1], total[1] > total[0]
         return heel, meta
 
     @property
@@ -455,8 +458,17 @@ def foot_contacts_from_arrays(
     """
     n = len(names)
     zb = tuple(bristle) if bristle is not None else (0.0,) * n
-    snap = (tuple(names), tuple(depth), tuple(volume), tuple(fx), tuple(fz), tuple(px),
-            tuple(pz), tuple(slip), zb)
+    snap = (
+        tuple(names),
+        tuple(depth),
+        tuple(volume),
+        tuple(fx),
+        tuple(fz),
+        tuple(px),
+        tuple(pz),
+        tuple(slip),
+        zb,
+    )
     left = tuple(i for i in range(n) if sides[i] == "left")
     right = tuple(i for i in range(n) if sides[i] == "right")
     return foot_contacts_from_snapshot(snap, left, right)
