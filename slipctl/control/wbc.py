@@ -519,18 +519,7 @@ class WholeBodyController:
         if diag is None:
             diag = self._diag_cache[dkey] = self._cost_diagonal(lay, ref.joint_tasks, posture)
         kern.diag[: lay.n] = diag
-        rows = []
-        for t in ref.joint_tasks:
-            ww = w.foot * t.weight
-            kp, kd = t.kp, t.kd
-            for j, a_r, p_r, v_r in zip(
-                t.joints,
-                np.asarray(t.acc).tolist(),
-                np.asarray(t.pos).tolist(),
-                np.asarray(t.vel).tolist(),
-                strict=True,
-            ):
-                rows.append((j, ww, kp, kd, a_r, p_r, v_r))
+        rows = _joint_task_entries(ref.joint_tasks, w.foot)
         if len(rows) > len(kern.jt):
             return self._assemble_numpy(q, v, ref, key, lay, torso_acc, dt)
         if rows:
@@ -616,17 +605,8 @@ class WholeBodyController:
             gl = [0.0] * n
             for i, a_t in enumerate(torso_acc[:3].tolist()):
                 gl[i] -= wt * a_t
-            for t in ref.joint_tasks:
-                ww = w.foot * t.weight
-                kp, kd = t.kp, t.kd
-                for j, a_r, p_r, v_r in zip(
-                    t.joints,
-                    np.asarray(t.acc).tolist(),
-                    np.asarray(t.pos).tolist(),
-                    np.asarray(t.vel).tolist(),
-                    strict=True,
-                ):
-                    gl[j] -= ww * (a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j]))
+            for j, ww, kp, kd, a_r, p_r, v_r in _joint_task_entries(ref.joint_tasks, w.foot):
+                gl[j] -= ww * (a_r + kp * (p_r - ql[j]) + kd * (v_r - vl[j]))
             if posture:
                 pl = np.asarray(ref.posture).tolist()
                 kp, kd, wp = ref.posture_kp, ref.posture_kd, w.posture
@@ -915,6 +895,24 @@ def check_reference(ref: WbcReference) -> WbcReference:
     """Validate a reference's arrays (raises :class:`ParameterError`)."""
     require_array("torso_acc", ref.torso_acc, (3,))
     return ref
+
+
+def _joint_task_entries(joint_tasks, w_foot: float) -> list[tuple]:
+    """``(v index, weight, kp, kd, acc, pos, vel)`` per joint of the joint tasks, as Python
+    floats (``weight = w_foot · task weight``), in task and joint order."""
+    rows = []
+    for t in joint_tasks:
+        ww = w_foot * t.weight
+        kp, kd = t.kp, t.kd
+        for j, a_r, p_r, v_r in zip(
+            t.joints,
+            np.asarray(t.acc).tolist(),
+            np.asarray(t.pos).tolist(),
+            np.asarray(t.vel).tolist(),
+            strict=True,
+        ):
+            rows.append((j, ww, kp, kd, a_r, p_r, v_r))
+    return rows
 
 
 def _simple_joint_tasks(joint_tasks) -> bool:
