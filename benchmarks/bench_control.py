@@ -126,8 +126,9 @@ def _wbc_entries(aba: tuple[float, float], quick: bool) -> list[Entry]:
     qp = solve_time[len(solve_time) // 2] * 1e6
     note = (
         f"goal <= 300 us; {len(ticks)} ticks of a {res.sim_time:.2f} s smooth walk replayed in "
-        f"order; proxsuite update+solve median {qp:.0f} us of it; session 2: 535 -> ~295 us, "
-        "results bit-identical"
+        f"order; proxsuite update+solve median {qp:.0f} us of it; session 2: 535 -> ~295 us "
+        "(bit-identical), session 3: compiled QP assembly (slipctl.control._wbc_kernel, "
+        "equal to 1e-12, not bit for bit) -> ~185 us"
     )
     out = []
     us = 1e6
@@ -213,7 +214,7 @@ def benchmarks(quick: bool) -> list[Entry]:
     ds_note = (
         "goal median <= 100 us incl. the torque-sharing QP (~30 x aba on the reference box); "
         "both feet flat; flat-foot tick compiled (slipctl.control._double_stance_kernel); "
-        "session 3: 275 -> ~105 us"
+        "at the session-2 bench state (the experiment's start) 275 us then, ~104 us now"
     )
     for sharing, kernel in (("proportional", True), ("min_effort", True), ("proportional", False)):
         ctrl = DoubleStanceController(human, sharing, gains=gains, foot_model="flat")
