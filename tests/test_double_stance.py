@@ -526,3 +526,27 @@ def test_compiled_flat_tick_equals_numpy_tick(human, sharing, options):
 
 
 TorsoTargetsFields = ("acc", "feedforward", "feedback", "error", "error_rate")
+
+
+def test_compiled_flat_tick_follows_replaced_gains(human):
+    """Gains replaced after the first compiled tick take effect as on the numpy path."""
+    rng = np.random.default_rng(90)
+    res = ds_states(human, rng, 1, flat=True)[0]
+    q, v = res.q, res.v
+    ref = {"pos": q[:2] + 0.002, "vel": v[:2], "acc": np.zeros(2)}
+    contacts = {
+        "left": {"cop": res.pad_points[("left", "heel")], "normal_force": 400.0},
+        "right": {"cop": res.pad_points[("right", "heel")], "normal_force": 400.0},
+    }
+    fast, slow = (
+        DoubleStanceController(human, "min_effort", gains=GAINS, foot_model="flat")
+        for _ in range(2)
+    )
+    slow.use_kernel = False
+    fast.compute(0.0, q, v, ref, contacts)
+    for ctrl in (fast, slow):
+        ctrl.gains = TorsoGains.critically_damped(25.0)
+        ctrl.pitch_reference = -0.03
+    a, b = fast.compute(0.0, q, v, ref, contacts), slow.compute(0.0, q, v, ref, contacts)
+    np.testing.assert_allclose(a.torso_acc_cmd, b.torso_acc_cmd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)

@@ -437,3 +437,22 @@ def test_compiled_tick_equals_the_python_tick(human, foot_model):
     np.testing.assert_array_equal(
         twin.compute(0, q, v, ref, c).tau, fast.compute(0, q, v, ref, c).tau
     )
+
+
+def test_compiled_tick_follows_replaced_gains(human):
+    """Gains and pitch reference replaced on a controller after its first (compiled) tick
+    take effect as on the numpy path (the kernel copies them in: it must notice)."""
+    rng = np.random.default_rng(13)
+    q, v = random_state(human.model, rng)
+    cop = cop_under_foot(human.model, q, "left", rng)
+    ref = {"pos": q[:2] + 0.01, "vel": v[:2], "acc": np.zeros(2)}
+    c = {"left": {"cop": cop}}
+    fast, slow = (StanceController(human, "left", clip_torques=False) for _ in range(2))
+    slow.use_kernel = False
+    fast.compute(0.0, q, v, ref, c)
+    for ctrl in (fast, slow):
+        ctrl.gains = TorsoGains.critically_damped(15.0)
+        ctrl.pitch_reference = 0.05
+    a, b = fast.compute(0.0, q, v, ref, c), slow.compute(0.0, q, v, ref, c)
+    np.testing.assert_allclose(a.torso_acc_cmd, b.torso_acc_cmd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)

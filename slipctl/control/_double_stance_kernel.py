@@ -438,11 +438,8 @@ class FlatTick(Assembler):
         nv, keep = ctrl.nv, ctrl._keep
         self.q = np.zeros(model.nq)
         self.vc = np.zeros(nv)
-        g = ctrl.gains
         self.ptab = np.zeros(20)
-        self.ptab[:7] = (g.kp_x, g.kd_x, g.kp_z, g.kd_z, g.kp_pitch, g.kd_pitch) + (
-            ctrl.pitch_reference,
-        )
+        self.set_gains(ctrl.gains, ctrl.pitch_reference)
         self.ptab[13:15] = ctrl._pad_radius
         self.ptab[15:17] = ctrl.gravity
         self.ptab[17:19] = ctrl._leg_mass
@@ -491,6 +488,12 @@ class FlatTick(Assembler):
         self.r_ctx_addr = int(self.r_ctx.ctypes.data)
         self._rows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.rows = (self.A, self.b)
+
+    def set_gains(self, gains: Any, pitch_reference: float) -> None:
+        """Torso gains (eqns 35–37) and ``θ_0`` [rad] (the objects kept to compare with)."""
+        g = gains
+        self.ptab[:7] = (g.kp_x, g.kd_x, g.kp_z, g.kd_z, g.kp_pitch, g.kd_pitch, pitch_reference)
+        self.gains, self.pitch_reference = gains, pitch_reference
 
     def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
         if layout == self._layout:

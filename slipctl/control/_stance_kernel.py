@@ -226,27 +226,20 @@ class StanceKernel:
         M: Pinocchio ``data.M`` (a view: read in place).
         h: Pinocchio ``data.nle`` (a view).
         limits: Torque limits ``(nv,)`` [N·m].
-        gains: The torso gains (kp/kd per axis).
-        pitch_reference: ``θ_0`` [rad].
-        clip: Whether a torque beyond its limit hands the tick back to the Python path.
+
+    Raises:
+        ValueError: if ``M`` or ``h`` is a copy rather than a view of Pinocchio's memory.
     """
 
-    def __init__(self, fn, nv, nq, M, h, limits, gains, pitch_reference, clip):
+    def __init__(self, fn, nv, nq, M, h, limits):
         self.fn = fn
+        if M.flags["OWNDATA"] or h.flags["OWNDATA"]:
+            raise ValueError("data.M / data.nle are not views of Pinocchio's memory")
         n_max = nv + 6 + 2 + _MAX_ROWS
         self.itab = np.zeros(17, dtype=np.int32)
         self.itab[0] = nv
-        self.itab[16] = int(clip)
         self.dtab = np.zeros(22)
-        self.dtab[:7] = (
-            gains.kp_x,
-            gains.kd_x,
-            gains.kp_z,
-            gains.kd_z,
-            gains.kp_pitch,
-            gains.kd_pitch,
-            pitch_reference,
-        )
+        self.settings: tuple | None = None
         self.M, self.h = M, h  # kept alive: their addresses are in ctx
         self.q = np.zeros(nq)
         self.v = np.zeros(nv)
@@ -254,7 +247,7 @@ class StanceKernel:
         self.J6 = np.zeros((6, nv), order="F")
         self.K_main = np.zeros((1, 1))
         self.K_edge = np.zeros((1, 1))
-        self.limits = np.ascontiguousarray(limits, dtype=float)
+        self.limits = np.array(limits, dtype=float)
         self.x = np.zeros(n_max)
         self.tau = np.zeros(nv)
         self.J = np.zeros((_MAX_ROWS, nv))
@@ -297,6 +290,23 @@ class StanceKernel:
         self.ctx = np.array([a.ctypes.data for a in arrays], dtype=np.uint64)
         self.ctx_addr = int(self.ctx.ctypes.data)
         self._system_key: tuple | None = None
+
+    def set_settings(self, gains, pitch_reference: float, clip: bool, limits) -> None:
+        """Torso gains (eqns 35–37), ``θ_0`` [rad], whether a torque beyond its limit hands the
+        tick back, and the limits ``(nv,)`` [N·m] (copied in; the caller's objects kept to
+        compare with at the next tick)."""
+        self.dtab[:7] = (
+            gains.kp_x,
+            gains.kd_x,
+            gains.kp_z,
+            gains.kd_z,
+            gains.kp_pitch,
+            gains.kd_pitch,
+            pitch_reference,
+        )
+        self.itab[16] = int(clip)
+        self.limits[:] = limits
+        self.settings = (gains, pitch_reference, clip, limits)
 
     def set_system(self, key: tuple, K_main: np.ndarray, K_edge: np.ndarray | None, info) -> None:
         """Point the kernel at the system templates of ``key`` (``info``: ``(nu, nl, rows,

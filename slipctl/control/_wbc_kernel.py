@@ -203,6 +203,7 @@ class WbcKernel:
         p = ctrl.params
         nv, na = ctrl.nv, len(ctrl._act)
         self.fn = fn
+        self.params = p  # the settings copied in (the controller compares with it)
         self.max_contacts = max_contacts
         un = list(ctrl._un)
         mf = list(ctrl._mf)

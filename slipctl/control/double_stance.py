@@ -54,7 +54,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from .._validate import require_array, require_choice, require_finite, require_positive
-from ..errors import NoSolutionFound, ParameterError
+from ..errors import ConfigurationError, NoSolutionFound, ParameterError
 from . import _double_stance_kernel as _dsk
 from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
@@ -913,7 +913,12 @@ class DoubleStanceController:
             if tick_fn is None or result_fn is None:
                 self.use_kernel = False
                 return None
-            fused = self._fused = _dsk.FlatTick(self, tick_fn, result_fn)
+            try:
+                fused = _dsk.FlatTick(self, tick_fn, result_fn)
+            except ConfigurationError:  # Pinocchio's data not exposed as views: numpy path
+                self.use_kernel = False
+                return None
+            self._fused = fused
         return fused
 
     def _tick_fused(self, fused, q, v, ref, loaded):
@@ -945,6 +950,8 @@ class DoubleStanceController:
             fused.tk[:] = self.passive_torque(q, v)
         fused.ptab[7:13] = ref
         fused.ptab[19] = self.contact_damping
+        if fused.gains is not self.gains or fused.pitch_reference is not self.pitch_reference:
+            fused.set_gains(self.gains, self.pitch_reference)  # (replaced by a caller)
         pin.computeAllTerms(model, data, q, vc)
         pin.updateFramePlacements(model, data)
         for J6, facc, fid in zip(fused.J6, fused.facc, self._foot_frames, strict=True):

@@ -526,17 +526,16 @@ class StanceController:
             if fn is None:
                 self.use_kernel = False
                 return None
-            kern = self._kernel = StanceKernel(
-                fn,
-                self.nv,
-                self._nq,
-                data.M,
-                data.nle,
-                self.limits,
-                self.gains,
-                self.pitch_reference,
-                self.clip_torques,
-            )
+            try:
+                kern = StanceKernel(fn, self.nv, self._nq, data.M, data.nle, self.limits)
+            except ValueError:  # Pinocchio's data not exposed as views: the numpy path
+                self.use_kernel = False
+                return None
+            self._kernel = kern
+        settings = (self.gains, self.pitch_reference, self.clip_torques, self.limits)
+        old = kern.settings  # (attributes a caller may have replaced since the last tick)
+        if old is None or any(a is not b for a, b in zip(old, settings, strict=True)):
+            kern.set_settings(*settings)
         mode_acc = swing_acc is not None
         flat = self.foot_model == "flat"
         key = (side, mode_acc, swing_tau is not None)

@@ -478,12 +478,19 @@ class WholeBodyController:
     def _kernel(self) -> _WbcKernel | None:
         """The compiled assembly (``None`` without a compiler: the numpy path runs)."""
         kern = self._kern
-        if kern is None:
+        if kern is None or kern.params is not self.params:  # (params replaced: rebuild)
             fn = _load_wbc_kernel()
             if fn is None:
                 self.use_kernel = False
                 return None
-            kern = self._kern = _WbcKernel(fn, self)
+            try:
+                kern = _WbcKernel(fn, self)
+            except ValueError:  # Pinocchio's data not exposed as views: the numpy path
+                self.use_kernel = False
+                return None
+            self._kern = kern
+            for lay in self._layouts.values():
+                lay.k_ctx = None  # their address tables point at the old kernel's inputs
         return kern
 
     def _assemble_kernel(self, kern, q, v, ref, key, lay, torso_acc, dt):
