@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigurationError, NoSolutionFound
+from ._stance_kernel import TORSO_TARGETS_C
 from .torque_sharing import load_c_function
 
 #: The layout constants of the flat-foot unknowns (see :data:`double_stance.FLAT_INDEX`).
@@ -40,6 +41,7 @@ SOURCE = r"""
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+""" + TORSO_TARGETS_C + r"""
 
 /* Equality rows of the flat-foot double stance (DoubleStanceController._tick_flat), in one
    call: the same arithmetic as its numpy path, except the Cholesky solve (here unblocked, in
@@ -222,15 +224,7 @@ int ds_tick(const uint64_t *ctx)
     const int nv = it[0];
     const int nrow[2] = {it[2], it[3]}, kp[2] = {it[4], it[5]};
 
-    const double ex = q[0] - pt[7], ez = q[1] - pt[8], ep = q[2] - pt[6];
-    const double rxv = vc[0] - pt[9], rzv = vc[1] - pt[10], rp = vc[2] - 0.0;
-    const double nx = -pt[0] * ex - pt[1] * rxv;
-    const double nz = -pt[2] * ez - pt[3] * rzv;
-    const double npch = -pt[4] * ep - pt[5] * rp;
-    const double ax = pt[11], az = pt[12];
-    const double t15[15] = {ax + nx, az + nz, 0.0 + npch, ax, az, 0.0, nx, nz, npch,
-                            ex, ez, ep, rxv, rzv, rp};
-    memcpy(tg, t15, sizeof t15);
+    torso_targets(q, vc, pt, tg); /* eqns 32-37 */
     dt[0] = tg[0];
     dt[1] = tg[1];
     dt[2] = tg[2];

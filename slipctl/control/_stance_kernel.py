@@ -27,10 +27,30 @@ from .torque_sharing import load_c_function
 #: Maximum sizes the buffers are made for (the 11-dof human: n = 11 + 6 + 1 + 3 = 21).
 _MAX_ROWS = 3
 
+#: C of the torso targets, eqns 32–37, shared by the compiled ticks (the arithmetic of
+#: :func:`~slipctl.control.targets.torso_targets_from_floats`, same operation order):
+#: ``p`` = kp_x, kd_x, kp_z, kd_z, kp_pitch, kd_pitch, pitch reference, then the reference
+#: x, z, ẋ, ż, ẍ, z̈; ``tg`` = acc, feedforward, feedback, error, error rate (15).
+TORSO_TARGETS_C = r"""
+static void torso_targets(const double *q, const double *v, const double *p, double *tg)
+{
+    const double ex = q[0] - p[7], ez = q[1] - p[8], ep = q[2] - p[6];
+    const double rx = v[0] - p[9], rz = v[1] - p[10], rp = v[2] - 0.0;
+    const double nx = -p[0] * ex - p[1] * rx;
+    const double nz = -p[2] * ez - p[3] * rz;
+    const double np_ = -p[4] * ep - p[5] * rp;
+    const double ax = p[11], az = p[12];
+    const double t15[15] = {ax + nx, az + nz, 0.0 + np_, ax, az, 0.0, nx, nz, np_,
+                            ex, ez, ep, rx, rz, rp};
+    memcpy(tg, t15, sizeof t15);
+}
+"""
+
 _SOURCE = r"""
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+""" + TORSO_TARGETS_C + r"""
 
 /* One single-stance tick (StanceController._compute_python after its Pinocchio calls).
    ctx (uint64 addresses):
@@ -136,16 +156,7 @@ int stance_tick(const uint64_t *ctx)
     const int nv = it[0], nu = it[1], nl = it[2], rows = it[3], mid = it[4];
     const int mode_acc = it[5], swing_tau = it[6];
 
-    /* torso targets, eqns 32-37 (torso_targets_from_floats, same operation order) */
-    const double ex = q[0] - dt[7], ez = q[1] - dt[8], ep = q[2] - dt[6];
-    const double rx_ = v[0] - dt[9], rz_ = v[1] - dt[10], rp = v[2] - 0.0;
-    const double nx = -dt[0] * ex - dt[1] * rx_;
-    const double nz = -dt[2] * ez - dt[3] * rz_;
-    const double np_ = -dt[4] * ep - dt[5] * rp;
-    const double ax = dt[11], az = dt[12];
-    const double t15[15] = {ax + nx, az + nz, 0.0 + np_, ax, az, 0.0, nx, nz, np_,
-                            ex, ez, ep, rx_, rz_, rp};
-    memcpy(tg, t15, sizeof t15);
+    torso_targets(q, v, dt, tg);
     double presc[6] = {tg[0], tg[1], tg[2], 0.0, 0.0, 0.0};
     if (mode_acc)
         for (int i = 0; i < 3; i++) presc[3 + i] = dt[19 + i];
