@@ -532,10 +532,15 @@ class StanceController:
                 self.use_kernel = False
                 return None
             self._kernel = kern
-        settings = (self.gains, self.pitch_reference, self.clip_torques, self.limits)
         old = kern.settings  # (attributes a caller may have replaced since the last tick)
-        if old is None or any(a is not b for a, b in zip(old, settings, strict=True)):
-            kern.set_settings(*settings)
+        if (
+            old is None
+            or old[0] is not self.gains
+            or old[1] is not self.pitch_reference
+            or old[2] is not self.clip_torques
+            or old[3] is not self.limits
+        ):
+            kern.set_settings(self.gains, self.pitch_reference, self.clip_torques, self.limits)
         mode_acc = swing_acc is not None
         flat = self.foot_model == "flat"
         key = (side, mode_acc, swing_tau is not None)
