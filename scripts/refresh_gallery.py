@@ -57,6 +57,7 @@ GALLERY: dict[str, GalleryEntry] = {
     "human_model_table": GalleryEntry("human_model_table.png"),
     "human_standing": GalleryEntry("stand_grf.png"),
     "human_single_stance_tracking": GalleryEntry("tracking.png"),
+    "human_double_stance_tracking": GalleryEntry("tracking.png"),
     "swing_collocation": GalleryEntry("swing_stick.png"),
     "human_walking": GalleryEntry("grf.png"),
     "paper_fall_reproduction": GalleryEntry("torso_tracking.png"),

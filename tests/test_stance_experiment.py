@@ -24,6 +24,19 @@ def test_example_runs_quick(tmp_path):
     assert s["control_model_accel_error"] < 1e-8
 
 
+def test_double_stance_example_runs_quick(tmp_path):
+    """examples/human_double_stance_tracking.py --quick: the first 30 % of the double stance,
+    tracked within the single-stance figures (< 1 mm, < 0.5°), a picture written."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    import human_double_stance_tracking as ex
+
+    s = ex.main(["--quick", "--quiet", "--out", str(tmp_path)])
+    assert (tmp_path / "tracking.png").stat().st_size > 10_000
+    assert s["phase"] == "double" and s["completed"]
+    assert s["max_distance_m"] < 1e-3 and s["max_pitch_error_deg"] < 0.5
+    assert s["control_model_accel_error"] < 1e-8
+
+
 def test_cli_json_keys(tmp_path):
     out = subprocess.run(
         [
