@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from slipctl.commands.stance import GAINS, PRESETS, run_tracking, write_outputs
+from slipctl.commands.stance import GAINS, PRESETS, run_tracking, summary_line, write_outputs
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -37,12 +37,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     files = write_outputs(res, Path(args.out))
     s = res.summary
-    print(
-        f"single stance {s['t_start_s']:.3f}-{s['t_stop_s']:.3f} s ({s['preset']}, "
-        f"gains {s['gains']}, foot {s['foot_model']}): max torso-SLIP distance "
-        f"{1e3 * s['max_distance_m']:.3f} mm, max pitch error {s['max_pitch_error_deg']:.3f} deg, "
-        f"peak torque {s['peak_joint_torque_nm']:.1f} N·m, completed {s['completed']}"
-    )
+    print(summary_line(s))
     print(f"wrote {files['plot']}")
     return s
 

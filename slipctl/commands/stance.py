@@ -738,6 +738,21 @@ def plot_tracking(res: TrackingResult) -> Any:
     return fig
 
 
+def summary_line(summary: dict[str, Any]) -> str:
+    """One line for people of a tracking run's summary (the examples print it): phase and
+    window [s], preset, gains, sharing, foot model, max torso–SLIP distance [mm], max pitch
+    error [deg], peak joint torque [N·m], completed, controller statuses."""
+    s = summary
+    sharing = f", sharing {s['sharing']}" if s.get("sharing") else ""
+    return (
+        f"{s['phase']} stance {s['t_start_s']:.3f}-{s['t_stop_s']:.3f} s ({s['preset']}, "
+        f"gains {s['gains']}{sharing}, foot {s['foot_model']}): max torso-SLIP distance "
+        f"{1e3 * s['max_distance_m']:.3f} mm, max pitch error {s['max_pitch_error_deg']:.3f} deg, "
+        f"peak torque {s['peak_joint_torque_nm']:.1f} N·m, completed {s['completed']}, "
+        f"statuses {s['status_counts']}"
+    )
+
+
 def write_outputs(res: TrackingResult, out: str | Path) -> dict[str, str]:
     """``tracking.png``, ``tracking.npz`` and ``summary.json`` in ``out``."""
     import io
