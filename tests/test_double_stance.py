@@ -374,16 +374,24 @@ def test_flat_tick_paths_agree(human, sharing):
 
 
 def test_flat_row_assembly_kernel_equals_numpy(human):
-    """The compiled row assembly of the flat-foot tick equals its numpy path: A, b and
-    [B | a0] to 1e-12 relative, flat and one-pad (pinned) feet; without a compiler only the
-    numpy path exists and this test is skipped."""
-    from slipctl.control import torque_sharing as ts
+    """The compiled flat-foot tick's equality rows (``ds_tick``) equal the numpy tick's
+    (``_tick_flat``): A, b and [B | a0] to 1e-12 relative, flat and one-pad (pinned) feet, with
+    a passive torque on the kept coordinates; without a compiler only the numpy path exists
+    and this test is skipped."""
+    from slipctl.control import _double_stance_kernel as dsk
+    from slipctl.control.stance import reference_floats
 
-    if ts.load_c_function("int ds_x(void){return 0;}", "probe", "ds_x") is None:
+    if dsk.load("ds_tick") is None:
         pytest.skip("no C compiler")
     rng = np.random.default_rng(60)
-    ck = DoubleStanceController(human, "proportional", gains=GAINS, foot_model="flat")
-    cn = DoubleStanceController(human, "proportional", gains=GAINS, foot_model="flat")
+    tau_known = np.zeros(human.model.nv)
+
+    def passive(q, v):
+        return tau_known
+
+    kw = dict(gains=GAINS, foot_model="flat", passive_torque=passive)
+    ck = DoubleStanceController(human, "proportional", **kw)
+    cn = DoubleStanceController(human, "proportional", **kw)
     cn.use_kernel = False
     layouts = [
         {"left": (True, True), "right": (True, True)},
@@ -393,11 +401,16 @@ def test_flat_row_assembly_kernel_equals_numpy(human):
     n = 0
     for res in ds_states(human, rng, 4, flat=True):
         for loaded in layouts:
-            acc = rng.normal(0, 1, 3)
-            tau_known = rng.normal(0, 5, human.model.nv)
-            out_k = ck._tick_flat(res.q, res.v, loaded, acc, tau_known)
-            assert ck._asm is not None
+            ref = {
+                "pos": res.q[:2] + rng.normal(0, 0.01, 2),
+                "vel": res.v[:2],
+                "acc": rng.normal(0, 1, 2),
+            }
+            tau_known[:] = rng.normal(0, 5, human.model.nv)
+            fused = ck._fused_tick()
+            out_k = ck._tick_fused(fused, res.q, res.v, reference_floats(ref), loaded)
             Ak, bk, Bk = (x.copy() for x in out_k[:3])
+            acc = out_k[3].acc
             An, bn, Bn, _, _ = cn._tick_flat(res.q, res.v, loaded, acc, tau_known)
             for x, y in ((Ak, An), (bk, bn), (Bk, Bn)):
                 assert x.shape == y.shape

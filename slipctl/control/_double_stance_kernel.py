@@ -1,15 +1,15 @@
 """Compiled parts of the flat-foot double-stance tick
 (:class:`~slipctl.control.double_stance.DoubleStanceController`, ``foot_model="flat"``).
 
-Three C functions share one source, built on first use by :mod:`slipctl._ccompile` (IEEE
+Two C functions share one source, built on first use by :mod:`slipctl._ccompile` (IEEE
 order, no fast-math) and called through ctypes with a table of buffer addresses:
 
-* ``ds_assemble`` — the equality rows of the QP (eqns 47–58 with the accelerations eliminated)
-  from the terms the Python tick gathered: the arithmetic of
-  :meth:`~slipctl.control.double_stance.DoubleStanceController._assemble_flat_numpy`;
 * ``ds_tick`` — the whole tick before the QP: torso targets (eqns 32–37), the pads' ground
   points and each foot's reference point, contact drifts and moment arms, the eqn-57 leg-COM
-  drifts, then the same rows. It reads ``M``, ``h``, the frame and joint placements and the
+  drifts, then the equality rows of the QP (eqns 47–58 with the accelerations eliminated; the
+  arithmetic of
+  :meth:`~slipctl.control.double_stance.DoubleStanceController._assemble_flat_numpy`). It
+  reads ``M``, ``h``, the frame and joint placements and the
   subtree COM accelerations straight out of the Pinocchio ``Data`` the controller's
   ``computeAllTerms`` / ``centerOfMass`` calls filled (numpy views of that memory, whose
   addresses do not change); every dynamics term is still Pinocchio's;
@@ -43,8 +43,8 @@ SOURCE = r"""
 #include <string.h>
 """ + TORSO_TARGETS_C + r"""
 
-/* Equality rows of the flat-foot double stance (DoubleStanceController._tick_flat), in one
-   call: the same arithmetic as its numpy path, except the Cholesky solve (here unblocked, in
+/* Equality rows of the flat-foot double stance (called by ds_tick): the arithmetic of
+   DoubleStanceController._assemble_flat_numpy, except the Cholesky solve (here unblocked, in
    LAPACK dposv there).
    ctx (uint64 addresses): 0 itab (int32), 1 dtab (double), 2 M (nv x nv: its upper triangle
    read column-major, i.e. Pinocchio's data.M after computeAllTerms or any symmetric M), 3 h (nv),
@@ -195,8 +195,6 @@ static int assemble(const uint64_t *ctx)
     return 0;
 }
 
-int ds_assemble(const uint64_t *ctx) { return assemble(ctx); }
-
 /* The whole flat-foot tick after its Pinocchio calls (DoubleStanceController._tick_flat's
    Python arithmetic + assemble): torso targets (eqns 32-37), pad contact points and the
    reference point of each foot, the contact drifts, the moment arms and the eqn-57 drifts,
@@ -335,21 +333,38 @@ def load(symbol: str):
     return load_c_function(SOURCE, "ds-kernel", symbol)
 
 
-class Assembler:
-    """Buffers of the compiled row assembly (their addresses are in ``ctx``)."""
+def _view_address(view: np.ndarray, fresh: np.ndarray) -> int:
+    """Address of a numpy view of Pinocchio ``Data`` memory, checked against a second view of
+    the same member (a copy instead of a view would make the kernel read stale numbers)."""
+    if view.ctypes.data != fresh.ctypes.data or view.flags["OWNDATA"]:
+        raise ConfigurationError(["pinocchio"], "Data member is not exposed as a stable view")
+    return int(view.ctypes.data)
 
-    def __init__(self, ctrl: Any, fn):
+
+class FlatTick:
+    """Buffers of ``ds_tick`` and ``ds_result`` for one controller (and its Pinocchio data);
+    their addresses are in ``ctx`` / ``r_ctx``.
+
+    Args:
+        ctrl: The :class:`~slipctl.control.double_stance.DoubleStanceController`.
+        tick_fn: The loaded ``ds_tick``.
+        result_fn: The loaded ``ds_result``.
+
+    Raises:
+        ConfigurationError: if a Pinocchio ``Data`` member the kernel reads is not a view.
+    """
+
+    def __init__(self, ctrl: Any, tick_fn, result_fn):
+        model, data = ctrl._model, ctrl._data
         nv, keep = ctrl.nv, ctrl._keep
         nk = len(keep)
-        self.fn = fn
+        self.fn = tick_fn
         self.itab = np.zeros(15 + nk, dtype=np.int32)
         self.itab[0], self.itab[1] = nv, nk
         self.itab[6:9] = ctrl.layout.base_v
         self.itab[9:15] = ctrl._act_in(keep)
         self.itab[15:] = keep
         self.dtab = np.zeros(27)
-        self.M = np.zeros((nv, nv))
-        self.h = np.zeros(nv)
         self.tk = np.zeros(nv)
         self.J6 = (np.zeros((6, nv)), np.zeros((6, nv)))
         self.Jc = (np.zeros((3, nv)), np.zeros((3, nv)))
@@ -360,76 +375,7 @@ class Assembler:
         size = n_e * nv + n_e + n_e * nk + nk * ncol + nk * nk + ncol * 15 + n_e * 15
         self.scratch = np.zeros(size)
         self._A0 = np.zeros((N_EQ_FLAT, N_U_FLAT))
-        self._arrays = [
-            self.itab,
-            self.dtab,
-            self.M,
-            self.h,
-            self.tk,
-            *self.J6,
-            *self.Jc,
-            self._A0,
-            self.A,
-            self.b,
-            self.Bk,
-            self.scratch,
-        ]
-        self.ctx = np.array([a.ctypes.data for a in self._arrays], dtype=np.uint64)
-        self.ctx_addr = int(self.ctx.ctypes.data)
         self._layout: tuple | None = None
-
-    def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
-        if layout == self._layout:
-            return
-        if tuple(side for side, _, _ in layout) != SIDES:
-            raise ConfigurationError(["foot_model"], "flat-foot layout must list both sides")
-        for f, (_, nrow, kp) in enumerate(layout):
-            self.itab[2 + f] = nrow
-            self.itab[4 + f] = -1 if kp is None else kp
-        self._A0 = A0  # kept alive: its address is in ctx
-        self._arrays[9] = A0
-        self.ctx[9] = A0.ctypes.data
-        self._layout = layout
-
-    def run(self, M, h, tau_known, torso_acc, feet, legs, n_eq):
-        """``(A, b, [B | a0])`` (views of this assembler's buffers, valid until the next call)."""
-        self.M[...] = M
-        self.h[...] = h
-        self.tk[...] = tau_known
-        vals = torso_acc.tolist()
-        for buf, (J6, rx, rz, rhs_c, moment) in zip(self.J6, feet, strict=True):
-            buf[...] = J6
-            vals += [rx, rz, *rhs_c, *moment]
-        for buf, (Jc, m_leg, cx, cz) in zip(self.Jc, legs, strict=True):
-            buf[...] = Jc
-            vals += [m_leg, cx, cz]
-        self.dtab[:] = vals
-        if self.fn(self.ctx_addr) != 0:
-            raise NoSolutionFound("control-model mass matrix not positive definite", status="1")
-        return self.A[:n_eq], self.b[:n_eq], self.Bk
-
-
-def _view_address(view: np.ndarray, fresh: np.ndarray) -> int:
-    """Address of a numpy view of Pinocchio ``Data`` memory, checked against a second view of
-    the same member (a copy instead of a view would make the kernel read stale numbers)."""
-    if view.ctypes.data != fresh.ctypes.data or view.flags["OWNDATA"]:
-        raise ConfigurationError(["pinocchio"], "Data member is not exposed as a stable view")
-    return int(view.ctypes.data)
-
-
-class FlatTick(Assembler):
-    """Buffers of ``ds_tick`` and ``ds_result`` for one controller (and its Pinocchio data).
-
-    Args:
-        ctrl: The :class:`~slipctl.control.double_stance.DoubleStanceController`.
-        tick_fn: The loaded ``ds_tick``.
-        result_fn: The loaded ``ds_result``.
-    """
-
-    def __init__(self, ctrl: Any, tick_fn, result_fn):
-        super().__init__(ctrl, tick_fn)
-        model, data = ctrl._model, ctrl._data
-        nv, keep = ctrl.nv, ctrl._keep
         self.q = np.zeros(model.nq)
         self.vc = np.zeros(nv)
         self.ptab = np.zeros(20)
@@ -456,9 +402,9 @@ class FlatTick(Assembler):
                     raise ConfigurationError(["pinocchio"], "oMi rotation is not column-major")
                 self._views.append(x)
                 addr.append(_view_address(x, fresh))
-        ctx = self.ctx.tolist()
-        ctx[2], ctx[3] = addr[0], addr[1]
-        ctx += [self.q.ctypes.data, self.vc.ctypes.data, self.ptab.ctypes.data]
+        own = [self.itab, self.dtab, *addr[:2], self.tk, *self.J6, *self.Jc, self._A0, self.A]
+        own += [self.b, self.Bk, self.scratch, self.q, self.vc, self.ptab]
+        ctx = [a if isinstance(a, int) else a.ctypes.data for a in own]
         ctx += addr[2:8]  # 4 pads, 2 feet
         ctx += [a.ctypes.data for a in self.facc]
         ctx += addr[8:12]  # 2 rotations, 2 subtree COM accelerations
@@ -490,9 +436,17 @@ class FlatTick(Assembler):
         self.gains, self.pitch_reference = gains, pitch_reference
 
     def set_layout(self, layout: tuple, A0: np.ndarray) -> None:
+        """Contact layout ``((side, rows, pinned pad), ...)`` and its constant rows ``A0``."""
         if layout == self._layout:
             return
-        super().set_layout(layout, A0)
+        if tuple(side for side, _, _ in layout) != SIDES:
+            raise ConfigurationError(["foot_model"], "flat-foot layout must list both sides")
+        for f, (_, nrow, kp) in enumerate(layout):
+            self.itab[2 + f] = nrow
+            self.itab[4 + f] = -1 if kp is None else kp
+        self._A0 = A0  # kept alive: its address is in ctx
+        self.ctx[9] = A0.ctypes.data
+        self._layout = layout
         self._point_rows(A0.shape[0])
 
     def use_rows(self, n_eq: int, A: np.ndarray, b: np.ndarray) -> None:

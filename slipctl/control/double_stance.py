@@ -336,10 +336,9 @@ class DoubleStanceController:
             getattr(robot, "passive_torque", None)
         )
         self._tick_cache: dict = {}
-        #: Use the compiled row assembly of the flat-foot tick when it can be loaded
+        #: Use the compiled flat-foot tick when it can be loaded
         #: (:mod:`slipctl.control._double_stance_kernel`); set False to force the numpy path.
         self.use_kernel = True
-        self._asm: _dsk.Assembler | None = None
         self._fused: _dsk.FlatTick | None = None
         self._qp_kw = {"contact_map": self._contact_map}
         self._fused_layouts: dict = {}
@@ -350,7 +349,6 @@ class DoubleStanceController:
         """Copies and pickles leave the compiled assembler's buffers behind (raw pointers);
         the copy builds its own at its first tick."""
         state = self.__dict__.copy()
-        state["_asm"] = None
         state["_fused"] = None
         return state
 
@@ -620,20 +618,9 @@ class DoubleStanceController:
             drift_c = (data.oMi[j].rotation @ data.acom[j]).tolist()
             Jc = pin.jacobianSubtreeCenterOfMass(model, data, j)
             legs.append((Jc, m_leg, m_leg * (gx - drift_c[0]), m_leg * (gz - drift_c[2])))
-        asm = self._assembler(layout, A0) if self.use_kernel else None
-        if asm is not None:
-            A, b, Bk = asm.run(M, h, tau_known, torso_acc, feet, legs, n_eq)
-        else:
-            A, b, Bk = self._assemble_flat_numpy(
-                M,
-                h,
-                tau_known,
-                torso_acc,
-                feet,
-                legs,
-                layout,
-                (n_rows, r0, rhs0, G0, A0, E, kk, c0),
-            )
+        A, b, Bk = self._assemble_flat_numpy(
+            M, h, tau_known, torso_acc, feet, legs, layout, (n_rows, r0, rhs0, G0, A0, E, kk, c0)
+        )
         self._last_eval = (q, vc, dict(cops), tuple(s for s, nrow, _ in layout if nrow == 3))
         self._rolling = rolling
         return A, b, Bk, pads, cops
@@ -696,7 +683,7 @@ class DoubleStanceController:
         return hit
 
     def _assemble_flat_numpy(self, M, h, tau_known, torso_acc, feet, legs, layout, st):
-        """numpy path of :meth:`_tick_flat`'s rows (what the compiled ``ds_assemble`` computes)."""
+        """numpy path of the rows (what the compiled ``ds_tick`` computes after its geometry)."""
         n_rows, r0, rhs0, G0, A0, E, kk, c0 = st
         G = G0.copy()
         row = 3
@@ -732,18 +719,6 @@ class DoubleStanceController:
         b = np.zeros(A0.shape[0])
         np.subtract(c0, R[:, 14], out=b[: r0 + 4])
         return A, b, Bk
-
-    def _assembler(self, layout: tuple, A0: np.ndarray) -> _dsk.Assembler | None:
-        """The compiled row assembly for this contact layout (``None`` without a compiler)."""
-        asm = self._asm
-        if asm is None:
-            fn = _dsk.load("ds_assemble")
-            if fn is None:
-                self.use_kernel = False
-                return None
-            asm = self._asm = _dsk.Assembler(self, fn)
-        asm.set_layout(layout, A0)
-        return asm
 
     def _share(
         self,
