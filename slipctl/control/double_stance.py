@@ -805,10 +805,8 @@ class DoubleStanceController:
             return qp.solve(A, b, contact_map=cmap), status, w
         res = None
         rows = qp.kernel_rows()
-        if rows is not None and A is rows[0] and b is rows[1]:
-            kw = qp_kwargs(qp)  # (limits handed over when they change)
-            if kw["contact_map"] is qp._kern.S_src:
-                res = qp.solve_prepared(weights)  # rows written in place by the compiled tick
+        if rows is not None and A is rows[0] and b is rows[1]:  # written by the compiled tick
+            res = qp.solve_prepared(weights, **qp_kwargs(qp))
         try:
             if res is None:
                 res = qp.solve(A, b, sharing_weights=weights, **qp_kwargs(qp))

@@ -900,17 +900,20 @@ class TorqueSharingQP:
             x, status, iters, solver = self._proxsuite(pb)
         return self._result(x, status, solver, iters, A, b, S, H, g)
 
-    def solve_prepared(self, sharing_weights=None) -> TorqueSharingResult | None:
+    def solve_prepared(
+        self, sharing_weights=None, contact_map: np.ndarray | None = None
+    ) -> TorqueSharingResult | None:
         """:meth:`solve` for a caller that wrote this tick's ``A_eq``, ``b_eq`` straight into
         :meth:`kernel_rows` and passes the same read-only ``contact_map`` as at the previous
         solve (the double-stance tick): the compiled path only, without re-validating the
-        arrays. Returns ``None`` when that path is not available or did not certify an optimum
-        — then call :meth:`solve` with the same rows (nothing was consumed)."""
+        arrays. Returns ``None`` when that path is not available, the contact map is another
+        one, or no optimum was certified — then call :meth:`solve` with the same rows (nothing
+        was consumed)."""
         k = self._kern
         if (
             k is None
             or not (self.use_kernel and self.fast_path and self.relaxation == "none")
-            or (self.n_contacts and k.S_src is None)
+            or (self.n_contacts and (contact_map is None or contact_map is not k.S_src))
         ):
             return None
         if self.pairs:
