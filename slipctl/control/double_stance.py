@@ -55,6 +55,7 @@ from scipy.linalg.lapack import dposv
 
 from .._validate import require_array, require_choice, require_finite, require_positive
 from ..errors import ConfigurationError, NoSolutionFound, ParameterError
+from ..multibody.contact import pad_kind, pads_loaded_from
 from . import _double_stance_kernel as _dsk
 from .control_model import SIDES, ControlModel, ControlModelTerms
 from .stance import (
@@ -1202,11 +1203,4 @@ def _loaded_pads(contact: Any, threshold: float = 0.0) -> tuple[bool, bool] | No
     spheres = getattr(contact, "spheres", None)
     if not spheres:
         return None
-    heel = any(s.normal_force > 0.0 for s in spheres if s.name.endswith("heel"))
-    meta = any(s.normal_force > 0.0 for s in spheres if s.name.endswith("metatarsal"))
-    if heel and meta and threshold > 0.0:
-        f_heel = sum(s.normal_force for s in spheres if s.name.endswith("heel"))
-        f_meta = sum(s.normal_force for s in spheres if s.name.endswith("metatarsal"))
-        if min(f_heel, f_meta) < threshold:
-            return f_heel >= f_meta, f_meta > f_heel
-    return heel, meta
+    return pads_loaded_from(((pad_kind(s.name), s.normal_force) for s in spheres), threshold)

@@ -70,8 +70,30 @@ _NAN2 = (math.nan, math.nan)
 _PAD_KINDS: dict[tuple[str, ...], tuple[int, ...]] = {}
 
 
-def _pad_kind(name: str) -> int:
+def pad_kind(name: str) -> int:
+    """0 for a ``*heel`` sphere name, 1 for ``*metatarsal``, 2 for any other."""
     return 0 if name.endswith("heel") else 1 if name.endswith("metatarsal") else 2
+
+
+def pads_loaded_from(spheres, threshold: float = 0.0) -> tuple[bool, bool]:
+    """``(heel loaded, metatarsal loaded)`` of a foot from its spheres' normal forces.
+
+    Args:
+        spheres: ``(kind, normal force [N])`` per sphere, kind 0 for a ``*heel`` sphere, 1 for
+            a ``*metatarsal`` one, 2 for any other (:func:`pad_kind` of its name).
+        threshold: With both pads loaded, the lighter pad counts as unloaded when its total
+            normal force is below this [N] (0: any force > 0 loads a pad).
+    """
+    loaded = [False, False, False]  # heel, metatarsal, other
+    total = [0.0, 0.0, 0.0]
+    for kind, f in spheres:
+        if f > 0.0:
+            loaded[kind] = True
+        total[kind] += f
+    heel, meta = loaded[0], loaded[1]
+    if heel and meta and threshold > 0.0 and min(total[0], total[1]) < threshold:
+        return total[0] >= total[1], total[1] > total[0]
+    return heel, meta
 
 
 #: Friction laws of :class:`ContactParameters`.
@@ -379,20 +401,11 @@ class FootContact:
             fz, names = snap.fz(), snap.names
             kinds = _PAD_KINDS.get(names)
             if kinds is None:
-                kinds = _PAD_KINDS[names] = tuple(_pad_kind(n) for n in names)
+                kinds = _PAD_KINDS[names] = tuple(pad_kind(n) for n in names)
             pairs = [(kinds[i], fz[i]) for i in self._idx]
         else:
-            pairs = [(_pad_kind(sp.name), sp.normal_force) for sp in self.spheres]
-        loaded = [False, False, False]  # heel, metatarsal, other
-        total = [0.0, 0.0, 0.0]
-        for kind, f in pairs:
-            if f > 0.0:
-                loaded[kind] = True
-            total[kind] += f
-        heel, meta = loaded[0], loaded[1]
-        if heel and meta and threshold > 0.0 and min(total[0], total[1]) < threshold:
-            return total[0] >= total[1], total[1] > total[0]
-        return heel, meta
+            pairs = [(pad_kind(sp.name), sp.normal_force) for sp in self.spheres]
+        return pads_loaded_from(pairs, threshold)
 
     @property
     def spheres(self) -> tuple[SphereContact, ...]:
