@@ -726,6 +726,22 @@ class Simulator:
         # leave the buffers holding the contact state at (q, v)
         return q1, v1
 
+    def _plain_state(self, q, v, tau) -> bool:
+        """True if ``q, v, tau`` are float64 numpy arrays of the model's shape (the compiled
+        paths take them as they are; finiteness is checked in the kernel)."""
+        shape = self._shape
+        return (
+            type(q) is _ND
+            and type(v) is _ND
+            and type(tau) is _ND
+            and q.shape == shape
+            and v.shape == shape
+            and tau.shape == shape
+            and q.dtype is _F64
+            and v.dtype is _F64
+            and tau.dtype is _F64
+        )
+
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, FootContacts]:
@@ -744,15 +760,7 @@ class Simulator:
         if (
             self._kern is not None
             and self.integrator == "semi_implicit"
-            and type(q) is _ND
-            and type(v) is _ND
-            and type(tau) is _ND
-            and q.shape == self._shape
-            and v.shape == self._shape
-            and tau.shape == self._shape
-            and q.dtype is _F64
-            and v.dtype is _F64
-            and tau.dtype is _F64
+            and self._plain_state(q, v, tau)
         ):
             # compiled path: the kernel checks finiteness and the zero base torque, evaluates,
             # and does the Euler update (the arithmetic of _step_raw)
@@ -830,17 +838,7 @@ class Simulator:
             self.external_wrench is not None
         ):
             return self._step_many_loop(q, v, tau, n, t0, k0)
-        if not (
-            type(q) is _ND
-            and type(v) is _ND
-            and type(tau) is _ND
-            and q.shape == self._shape
-            and v.shape == self._shape
-            and tau.shape == self._shape
-            and q.dtype is _F64
-            and v.dtype is _F64
-            and tau.dtype is _F64
-        ):
+        if not self._plain_state(q, v, tau):
             q, v, tau = self._check_state(q, v, tau)
         chunk = self._chunk
         if chunk is None or self._crow + n > chunk[0].shape[0]:
