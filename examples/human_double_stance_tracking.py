@@ -15,34 +15,17 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
-from slipctl.commands.stance import GAINS, PRESETS, run_tracking, summary_line, write_outputs
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from human_single_stance_tracking import main as tracking_main  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="stored gait, first 30%% of the phase")
-    ap.add_argument("--out", default="out/human_double_stance_tracking", help="output folder")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
-    ap.add_argument("--preset", default="millard2011_walk", choices=PRESETS)
-    ap.add_argument("--gains", default="critical_20", choices=GAINS)
-    ap.add_argument("--sharing", default="proportional", choices=("proportional", "min_effort"))
-    args = ap.parse_args(argv)
-    res = run_tracking(
-        preset=args.preset,
-        phase="double",
-        sharing=args.sharing,
-        gains=args.gains,
-        quick=args.quick,
-        progress=not args.quiet,
-    )
-    files = write_outputs(res, Path(args.out))
-    s = res.summary
-    print(summary_line(s))
-    print(f"wrote {files['plot']}")
-    return s
+    """The double-stance run of :func:`human_single_stance_tracking.main`."""
+    return tracking_main(argv, phase="double", doc=__doc__)
 
 
 if __name__ == "__main__":
