@@ -453,6 +453,16 @@ def test_pads_loaded_matches_the_sphere_detail(human):
                 got = foot.pads_loaded()
                 assert got == _loaded_pads(foot)
                 seen.add(got)
+                # the rule, written out from the spheres' forces [N]
+                f_heel = [sp.normal_force for sp in foot.spheres if sp.name.endswith("heel")]
+                f_meta = [sp.normal_force for sp in foot.spheres if sp.name.endswith("metatarsal")]
+                want = (any(f > 0 for f in f_heel), any(f > 0 for f in f_meta))
+                assert got == want
+                thr = 150.0
+                light = min(sum(f_heel), sum(f_meta))
+                if all(want) and light < thr:
+                    want = (sum(f_heel) >= sum(f_meta), sum(f_meta) > sum(f_heel))
+                assert foot.pads_loaded(thr) == want
     assert len(seen) >= 3
 
 
