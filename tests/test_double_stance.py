@@ -442,7 +442,7 @@ def test_pads_loaded_matches_the_sphere_detail(human):
 
     sim = Simulator(human)
     rng = np.random.default_rng(80)
-    seen = set()
+    seen, n_threshold = set(), 0
     for res in ds_states(human, rng, 3, flat=False) + ds_states(human, rng, 3, flat=True):
         for dz in (0.0, -0.004, 0.004):
             q = res.q.copy()
@@ -458,12 +458,13 @@ def test_pads_loaded_matches_the_sphere_detail(human):
                 f_meta = [sp.normal_force for sp in foot.spheres if sp.name.endswith("metatarsal")]
                 want = (any(f > 0 for f in f_heel), any(f > 0 for f in f_meta))
                 assert got == want
-                thr = 150.0
-                light = min(sum(f_heel), sum(f_meta))
-                if all(want) and light < thr:
-                    want = (sum(f_heel) >= sum(f_meta), sum(f_meta) > sum(f_heel))
-                assert foot.pads_loaded(thr) == want
-    assert len(seen) >= 3
+                if all(want):  # the lighter pad unloaded by a threshold just above its load
+                    light = min(sum(f_heel), sum(f_meta))
+                    assert foot.pads_loaded(0.5 * light) == want
+                    heavier = (sum(f_heel) >= sum(f_meta), sum(f_meta) > sum(f_heel))
+                    assert foot.pads_loaded(light + 1.0) == heavier
+                    n_threshold += 1
+    assert len(seen) >= 3 and n_threshold >= 3
 
 
 #: The double-stance experiment's settings (slipctl.commands.stance): roll tasks for feet on
